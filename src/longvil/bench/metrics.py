@@ -1,0 +1,356 @@
+"""LongVILBench metrics: EMA, FSA, SMS in two modes.
+
+``strict`` (default) — both programs are parsed and interpreted into atomic actions and run in the
+strict symbolic world (:mod:`longvil.world.strict`).  EMA: the atomic action lists are equal.  SMS:
+common prefix length / ground-truth length.  FSA: the final states match.  A prediction that fails to
+parse or violates a precondition scores EMA 0, FSA 0, SMS on its valid prefix, status ``invalid``;
+a missing one scores 0 with status ``missing``.  Every sample counts in every average.
+
+``official`` — LongVILBench's ``evaluate.py`` to the digit (:mod:`longvil.world.official`); samples
+upstream would drop are ``undefined_upstream`` and excluded from the averages, as upstream does;
+missing predictions, which upstream never sees, are excluded too.  Both are counted.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from longvil.bench.dataset import BenchSample, TaskSample
+from longvil.domain import Action
+from longvil.errors import DatasetError, ProgramError
+from longvil.program.compile import actions_of_text, parse_atomic_action
+from longvil.program.dsl import join_blocks
+from longvil.world.official import UpstreamUndefined, score_official
+from longvil.world.strict import StrictWorld, WorldState, state_differences
+
+log = logging.getLogger(__name__)
+
+Mode = Literal["strict", "official"]
+MODES: tuple[Mode, ...] = ("strict", "official")
+METRICS = ("EMA", "FSA", "SMS")
+
+RESULT_FILE = "Result.json"
+
+
+@dataclass
+class SampleScore:
+    id: str
+    condition: str
+    level: int
+    task_class: str
+    EMA: float | None
+    SMS: float | None
+    FSA: float | None
+    status: str
+    detail: str = ""
+
+    @property
+    def counted(self) -> bool:
+        return self.EMA is not None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "id": self.id,
+            "condition": self.condition,
+            "level": self.level,
+            "class": self.task_class,
+            "EMA": self.EMA,
+            "SMS": self.SMS,
+            "FSA": self.FSA,
+            "status": self.status,
+            "detail": self.detail,
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# Reading predictions
+
+
+class PredictionUnreadable(Exception):
+    """A ``Result.json`` that exists but cannot be used (scored ``invalid``)."""
+
+
+def read_prediction(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise PredictionUnreadable(f"{RESULT_FILE} is not UTF-8 text") from None
+    except OSError as exc:
+        raise PredictionUnreadable(f"cannot read {RESULT_FILE}: {exc.strerror or exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PredictionUnreadable(
+            f"{RESULT_FILE} is not valid JSON ({exc.msg} at line {exc.lineno})"
+        ) from None
+
+
+def prediction_blocks(pred: Any) -> list[str]:
+    """The code blocks of a loaded ``Result.json`` (strict reading)."""
+    if not isinstance(pred, dict):
+        raise PredictionUnreadable(f"{RESULT_FILE} must hold a JSON object")
+    if "code" not in pred:
+        raise PredictionUnreadable(f"{RESULT_FILE} has no 'code' field")
+    code = pred["code"]
+    if isinstance(code, str):
+        return [code]
+    if not isinstance(code, list) or not all(isinstance(b, str) for b in code):
+        raise PredictionUnreadable(f"{RESULT_FILE}: 'code' must be a list of strings")
+    return code
+
+
+def find_prediction(pred_root: Path, sample: BenchSample, single_condition: bool) -> Path | None:
+    """``PRED/<id>_<condition>/Result.json``; also the upstream ``PRED/<id>_<condition>/<model>/``
+    layout, and ``PRED/<id>/Result.json`` for a task with a single condition."""
+    folder = pred_root / sample.key
+    direct = folder / RESULT_FILE
+    if direct.is_file():
+        return direct
+    if folder.is_dir():
+        nested = sorted(folder.glob(f"*/{RESULT_FILE}"))
+        if len(nested) == 1:
+            return nested[0]
+    if single_condition:
+        bare = pred_root / sample.id / RESULT_FILE
+        if bare.is_file():
+            return bare
+    return None
+
+
+# --------------------------------------------------------------------------------------------
+# Strict mode
+
+
+@dataclass
+class Reference:
+    """The ground truth of one task, interpreted once."""
+
+    actions: list[Action]
+    final: WorldState | None
+    error: str | None = None
+
+
+def task_world(task: TaskSample) -> StrictWorld:
+    return StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
+
+
+def reference_of(task: TaskSample) -> Reference:
+    if task.code:
+        located, err = actions_of_text(join_blocks(task.code))
+        actions = [la.action for la in located]
+        if err is not None:
+            return Reference(actions, None, f"ground-truth code: {err}")
+    else:
+        actions = []
+        for text in task.action_sequences:
+            try:
+                actions.append(parse_atomic_action(text))
+            except ProgramError as exc:
+                return Reference(actions, None, f"ground-truth action_sequences: {exc}")
+    world = task_world(task)
+    try:
+        world.run(actions)
+    except ProgramError as exc:
+        return Reference(actions, None, f"ground truth violates a precondition: {exc}")
+    return Reference(actions, world.state())
+
+
+def common_prefix(a: Sequence[Action], b: Sequence[Action]) -> int:
+    n = 0
+    for x, y in zip(a, b, strict=False):
+        if x != y:
+            break
+        n += 1
+    return n
+
+
+@dataclass
+class StrictOutcome:
+    EMA: float
+    SMS: float
+    FSA: float
+    status: str
+    detail: str
+    actions: list[Action] = field(default_factory=list)
+
+
+def score_strict_blocks(task: TaskSample, blocks: Sequence[str], ref: Reference) -> StrictOutcome:
+    """Score code blocks against a task's reference (status ``ok`` or ``invalid``)."""
+    located, error = actions_of_text(join_blocks(blocks))
+    world = task_world(task)
+    valid: list[Action] = []
+    for i, la in enumerate(located):
+        try:
+            world.apply(la.action, i, la.line)
+        except ProgramError as exc:
+            error = exc
+            break
+        valid.append(la.action)
+    gt = ref.actions
+    n_gt = len(gt)
+    sms = common_prefix(valid, gt) / n_gt if n_gt else float(not valid and error is None)
+    if error is not None:
+        return StrictOutcome(0.0, sms, 0.0, "invalid", str(error), valid)
+    if not valid and n_gt:
+        return StrictOutcome(0.0, 0.0, 0.0, "invalid", "the prediction holds no actions", valid)
+    ema = float(valid == gt)
+    assert ref.final is not None
+    diffs = state_differences(world.state(), ref.final)
+    return StrictOutcome(ema, sms, float(not diffs), "ok", "; ".join(diffs), valid)
+
+
+def score_strict(task: TaskSample, pred_path: Path | None, ref: Reference) -> StrictOutcome:
+    if ref.error is not None:
+        return StrictOutcome(0.0, 0.0, 0.0, "gt_invalid", ref.error)
+    if pred_path is None:
+        return StrictOutcome(0.0, 0.0, 0.0, "missing", f"no {RESULT_FILE}")
+    try:
+        blocks = prediction_blocks(read_prediction(pred_path))
+    except PredictionUnreadable as exc:
+        return StrictOutcome(0.0, 0.0, 0.0, "invalid", str(exc))
+    return score_strict_blocks(task, blocks, ref)
+
+
+# --------------------------------------------------------------------------------------------
+# Evaluation over a benchmark
+
+
+def score_sample(
+    sample: BenchSample,
+    pred_path: Path | None,
+    mode: Mode,
+    ref_cache: dict[str, Reference] | None = None,
+) -> SampleScore:
+    task = sample.task
+
+    def result(
+        ema: float | None, sms: float | None, fsa: float | None, status: str, detail: str
+    ) -> SampleScore:
+        return SampleScore(
+            task.id, sample.condition, task.level, task.task_class, ema, sms, fsa, status, detail
+        )
+
+    if mode == "strict":
+        cache = ref_cache if ref_cache is not None else {}
+        if task.id not in cache:
+            cache[task.id] = reference_of(task)
+        out = score_strict(task, pred_path, cache[task.id])
+        return result(out.EMA, out.SMS, out.FSA, out.status, out.detail)
+    if pred_path is None:
+        return result(None, None, None, "missing", f"no {RESULT_FILE}")
+    try:
+        try:
+            pred = read_prediction(pred_path)
+        except PredictionUnreadable as exc:
+            raise UpstreamUndefined(str(exc)) from None
+        s = score_official(task.raw, pred)
+    except UpstreamUndefined as exc:
+        what = "loops forever" if exc.hang else "raises"
+        return result(
+            None, None, None, "undefined_upstream", f"upstream evaluate.py {what}: {exc.reason}"
+        )
+    return result(s.EMA, s.SMS, s.FSA, "ok", "; ".join(s.diffs))
+
+
+@dataclass
+class Evaluation:
+    mode: Mode
+    name: str
+    pred_root: Path
+    samples: list[SampleScore]
+    summary: dict[str, Any]
+    counts: dict[str, int]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "mode": self.mode,
+            "name": self.name,
+            "summary": self.summary,
+            "counts": self.counts,
+            "samples": [s.to_json() for s in self.samples],
+        }
+
+
+def _mean(values: list[float], mode: Mode) -> float | None:
+    if not values:
+        return None
+    m = float(np.mean(np.asarray(values, dtype=np.float64)))
+    return float(np.round(m, 3)) if mode == "official" else m
+
+
+def aggregate(scores: Iterable[SampleScore], mode: Mode) -> dict[str, Any]:
+    counted = [s for s in scores if s.counted]
+    out: dict[str, Any] = {
+        k: _mean([float(getattr(s, k)) for s in counted], mode) for k in METRICS
+    }
+    out["n"] = len(counted)
+    return out
+
+
+def summarize(scores: Sequence[SampleScore], mode: Mode) -> dict[str, Any]:
+    def group(key: str) -> dict[str, Any]:
+        keys = sorted({str(getattr(s, key)) for s in scores})
+        return {k: aggregate([s for s in scores if str(getattr(s, key)) == k], mode) for k in keys}
+
+    return {
+        "overall": aggregate(scores, mode),
+        "by_level": group("level"),
+        "by_condition": group("condition"),
+        "by_class": group("task_class"),
+    }
+
+
+def evaluate(
+    samples: Sequence[BenchSample],
+    pred_root: str | Path,
+    mode: Mode = "strict",
+    name: str | None = None,
+) -> Evaluation:
+    """Score every sample against ``pred_root``.
+
+    Raises :class:`DatasetError` when ``pred_root`` is missing or matches no sample at all (a
+    wrong folder, not a bad method).
+    """
+    if mode not in MODES:
+        raise DatasetError(pred_root, f"unknown mode {mode!r} (strict, official)")
+    pred_root = Path(pred_root)
+    if not pred_root.is_dir():
+        raise DatasetError(pred_root, "prediction folder does not exist")
+    per_task: dict[str, int] = {}
+    for s in samples:
+        per_task[s.id] = per_task.get(s.id, 0) + 1
+    found = {s.key: find_prediction(pred_root, s, per_task[s.id] == 1) for s in samples}
+    if samples and not any(found.values()):
+        example = samples[0].key
+        raise DatasetError(
+            pred_root,
+            "no prediction matches any sample of the benchmark "
+            f"(expected PRED/<id>_<condition>/{RESULT_FILE}, e.g. {example}/{RESULT_FILE})",
+        )
+    known = {s.key for s in samples} | {s.id for s in samples}
+    stray = sorted(p.name for p in pred_root.iterdir() if p.is_dir() and p.name not in known)
+    if stray:
+        log.warning(
+            "%d prediction folder(s) match no sample, e.g. %s", len(stray), ", ".join(stray[:3])
+        )
+    cache: dict[str, Reference] = {}
+    scores: list[SampleScore] = []
+    counts: dict[str, int] = {}
+    for s in samples:
+        if found[s.key] is None and s.video is not None and not s.video.is_file():
+            # Nothing could have been predicted: the video this sample names is absent.
+            counts["no_video"] = counts.get("no_video", 0) + 1
+            continue
+        scores.append(score_sample(s, found[s.key], mode, cache))
+    for sc in scores:
+        counts[sc.status] = counts.get(sc.status, 0) + 1
+    return Evaluation(
+        mode, name or pred_root.name, pred_root, scores, summarize(scores, mode), counts
+    )

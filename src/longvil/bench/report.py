@@ -1,0 +1,80 @@
+"""Report tables: pure functions of evaluation summaries.
+
+The main table is shaped like the paper's (column groups Level 1 / Level 2 / Level 3 / Total, each
+EMA, FSA, SMS; one row per method).  :func:`markdown_table` and :func:`text_table` render the same
+cells from ``(name, summary)`` pairs, where ``summary`` is the ``summary`` object of ``eval --json``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from longvil.bench.metrics import METRICS
+
+PAPER_LEVELS = ("1", "2", "3")
+
+Row = tuple[str, Mapping[str, Any]]
+
+
+def _levels(rows: Sequence[Row]) -> list[str]:
+    extra = {lvl for _, summary in rows for lvl in summary.get("by_level", {})}
+    return list(PAPER_LEVELS) + sorted(extra - set(PAPER_LEVELS), key=int)
+
+
+def _fmt(value: Any, digits: int) -> str:
+    return "–" if value is None else f"{float(value):.{digits}f}"
+
+
+def table_cells(rows: Sequence[Row], digits: int = 4) -> tuple[list[str], list[list[str]]]:
+    """Group names (``Level 1`` … ``Total``) and, per row, the method name and its cells."""
+    levels = _levels(rows)
+    groups = [f"Level {lvl}" for lvl in levels] + ["Total"]
+    body: list[list[str]] = []
+    for name, summary in rows:
+        cells = [name]
+        for lvl in levels:
+            group = summary.get("by_level", {}).get(lvl, {})
+            cells += [_fmt(group.get(m), digits) for m in METRICS]
+        cells += [_fmt(summary.get("overall", {}).get(m), digits) for m in METRICS]
+        body.append(cells)
+    return groups, body
+
+
+def markdown_table(rows: Sequence[Row], digits: int = 4) -> str:
+    """The paper's main table in Markdown (a group header row, then EMA/FSA/SMS)."""
+    groups, body = table_cells(rows, digits)
+    head = ["Method"] + [g if i == 0 else "" for g in groups for i in range(len(METRICS))]
+    sub = [""] + list(METRICS) * len(groups)
+    lines = [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join([":---"] + [":---:"] * (len(head) - 1)) + "|",
+        "| " + " | ".join(sub) + " |",
+    ]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    return "\n".join(lines) + "\n"
+
+
+def text_table(rows: Sequence[Row], digits: int = 4) -> str:
+    """The same table for a terminal, aligned with spaces."""
+    groups, body = table_cells(rows, digits)
+    width = max(6, digits + 2)
+    name_w = max([len("Method")] + [len(r[0]) for r in body])
+    group_w = len(METRICS) * (width + 1) - 1
+    line1 = " " * name_w + "  " + " ".join(g.center(group_w) for g in groups)
+    line2 = "Method".ljust(name_w) + "  " + " ".join(m.rjust(width) for m in METRICS * len(groups))
+    rule = "-" * len(line2)
+    out = [line1.rstrip(), line2, rule]
+    for r in body:
+        out.append(r[0].ljust(name_w) + "  " + " ".join(c.rjust(width) for c in r[1:]))
+    return "\n".join(out) + "\n"
+
+
+def counts_line(counts: Mapping[str, int], mode: str) -> str:
+    parts = [f"{n} {status}" for status, n in sorted(counts.items())]
+    note = ""
+    if mode == "official" and (counts.get("undefined_upstream") or counts.get("missing")):
+        note = " (undefined_upstream and missing samples are left out of the averages, as upstream does)"
+    if counts.get("no_video"):
+        note += "; no_video: samples whose video is absent and that have no prediction are not scored"
+    return "samples: " + ", ".join(parts) + note
