@@ -102,10 +102,141 @@ def _run_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+
+# --------------------------------------------------------------------------------------------
+# imitate
+
+
+def _objects(text: str) -> list[str]:
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("--objects takes a comma-separated list of names")
+    return names
+
+
+def _price(text: str) -> tuple[float, float]:
+    from longvil.vlm.openai_compat import Price
+
+    try:
+        p = Price.parse(text)
+    except LongvilError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return (p.input_per_mtok, p.output_per_mtok)
+
+
+def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "imitate",
+        help="turn a demonstration video into a robot program (LongVIL)",
+        description=(
+            "Keyframes -> GetPlan -> plan reflection -> code generation -> code reflection. "
+            "Writes Result.json, plan.json, program.py and trace.json into --out."
+        ),
+    )
+    p.add_argument("video", type=Path, metavar="VIDEO")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--objects", type=_objects, metavar='"a,b,c"', help="the objects in the scene")
+    src.add_argument("--task", type=Path, metavar="SAMPLE.json", help="take object_list (only) from a sample")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR")
+    p.add_argument("--backend", default="openai", help="backend of the visual roles (openai, replay, scripted, vision, ...)")
+    p.add_argument("--role", action="append", metavar="ROLE=BACKEND", help="answer one role by another backend")
+    p.add_argument("--model", help="model name (default: the preset's)")
+    p.add_argument("--base-url", metavar="URL", help="any OpenAI-compatible endpoint")
+    p.add_argument("--preset", help="gpt-4o, qwen-vl-max, gemini, vllm, ollama, lmstudio")
+    p.add_argument("--api-key-env", metavar="VAR", help="environment variable holding the key")
+    p.add_argument("--ablation", choices=("A", "B", "C", "D"), default="D")
+    p.add_argument("--batched", action="store_true", help="verify all steps in one call per check")
+    p.add_argument("--codegen", choices=("compiler", "vlm"), default="compiler")
+    p.add_argument("--code-verify", choices=("static", "vlm"), default="static",
+                   help="static checker only, or static checker then the model")
+    p.add_argument("--temperature", type=float, default=0.0)
+    p.add_argument("--max-side", type=int, default=768, metavar="N", help="longest image side sent")
+    p.add_argument("--max-tokens", type=int, default=1500)
+    p.add_argument("--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)")
+    p.add_argument("--timeout", type=float, default=120.0, metavar="S", help="per-call timeout")
+    p.add_argument("--retries", type=int, default=4, metavar="N", help="retries after the first attempt")
+    p.add_argument("--backoff", type=float, default=0.5, metavar="S", help="first retry delay")
+    p.add_argument("--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens")
+    p.add_argument("--concurrency", type=int, default=4, metavar="N")
+    p.add_argument("--replay", type=Path, metavar="FILE", help="transcript for --backend replay")
+    p.add_argument("--script", type=Path, metavar="FILE", help="replies for --backend scripted")
+    p.add_argument("--keyframes", metavar="LIST|FILE", help="use these keyframes (0,43,75 or keyframes.json)")
+    p.add_argument("--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)")
+    p.add_argument("--delta-frames", type=int, metavar="N", help="keyframe-completion gap threshold")
+    p.add_argument("--cache-dir", type=Path, metavar="DIR", help="default $LONGVIL_CACHE_DIR or ~/.cache/longvil")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the request cache")
+    p.add_argument("--force-cache", action="store_true", help="cache calls even with temperature > 0")
+    p.set_defaults(handler=_run_imitate)
+
+
+def _run_imitate(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from longvil.agent.frames import read_keyframes_arg
+    from longvil.agent.pipeline import Pipeline, imitate, read_object_list
+    from longvil.config import PipelineConfig, VLMOptions, parse_role_overrides
+    from longvil.errors import ConfigError
+
+    objects = args.objects if args.objects is not None else read_object_list(args.task)
+    try:
+        config = PipelineConfig(
+            backend=args.backend,
+            roles=parse_role_overrides(args.role),
+            ablation=args.ablation,
+            batched=args.batched,
+            codegen=args.codegen,
+            code_verify=args.code_verify,
+            temperature=args.temperature,
+            max_side=args.max_side,
+            max_tokens=args.max_tokens,
+            max_calls=args.max_calls,
+            concurrency=args.concurrency,
+            cache=not args.no_cache,
+            cache_dir=args.cache_dir,
+            force_cache=args.force_cache,
+            hands=args.hands,
+            delta_frames=args.delta_frames,
+            vlm=VLMOptions(
+                preset=args.preset,
+                model=args.model,
+                base_url=args.base_url,
+                api_key_env=args.api_key_env,
+                timeout_s=args.timeout,
+                attempts=args.retries + 1,
+                backoff_s=args.backoff,
+                price=args.price,
+                replay=args.replay,
+                script=args.script,
+            ),
+        )
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err["loc"])
+        raise ConfigError(f"{where}: {err['msg']}") from None
+    given = final = None
+    if args.keyframes:
+        given, final = read_keyframes_arg(args.keyframes)
+    pipeline = Pipeline(config, progress=sys.stderr.isatty())
+    res = imitate(args.video, objects, args.out, pipeline=pipeline, keyframes=given, keyframes_final=final)
+    u = res.trace.usage
+    print(f"{len(res.plan.final)} step(s), {len(res.plan.action_sequences)} atomic action(s)")
+    for sentence in res.result["action_sequences"]:
+        print(f"  {sentence}")
+    print(
+        f"model calls: {u.calls} ({u.cached_calls} from cache, {u.http_attempts} HTTP attempts), "
+        f"tokens {u.prompt_tokens}+{u.completion_tokens}, cost ${u.cost_usd:.4f}; "
+        f"budget {res.trace.budget.used}/{res.trace.budget.max_calls}"
+    )
+    if res.plan.code_issues:
+        print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
+    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json")
+    return 0
+
+
 # --------------------------------------------------------------------------------------------
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval]
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval, _add_imitate]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -129,6 +260,8 @@ def _setup_logging(verbose: bool) -> None:
         stream=sys.stderr,
     )
     logging.getLogger("longvil").setLevel(logging.DEBUG if verbose else logging.WARNING)
+    for noisy in ("httpx", "httpcore", "httpx2", "httpcore2", "openai"):
+        logging.getLogger(noisy).setLevel(logging.DEBUG if verbose else logging.WARNING)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

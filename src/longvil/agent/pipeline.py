@@ -1,0 +1,801 @@
+"""The LongVIL pipeline as plain, bounded code:  Π* = R_code(G_code(R_plan(G_plan(V)))).
+
+1. **G_plan** — keyframes (hand-speed minima; with completion from preset B on), one GetPlan call.
+2. **R_plan** (presets C, D) — per step, TemporalVerify on its frame span and SpatialVerify on the
+   span's last frame (pick-and-place steps only); ``batched`` makes one call of each for all
+   steps.  A step is flagged when the temporal check is not *yes*, the observed relation (or
+   reference) differs, or its proposal was rejected (an object outside the list, no relation).
+   **One** CorrectPlan call repairs all flagged steps; a correction that cannot be used falls back
+   to the relation SpatialVerify observed, else the step stays (or, if it was rejected, is dropped).
+3. **G_code** — GenerateCode: the deterministic compiler (default) or one model call for all steps.
+4. **R_code** (preset D) — the static checker (always), the model's CodeVerify when configured, then
+   **one** CorrectCode call for every failing block with its exact errors; a correction that still
+   fails the static check, or one the budget does not allow, is replaced by the compiled block.
+
+Without code reflection a block that names an object outside the list is blanked: an invented
+object never reaches the program.  Every call is in the trace; the number of model calls never
+exceeds :meth:`~longvil.config.PipelineConfig.call_budget` (2T + 4, or 5 with ``batched``;
+docs/calls.md tabulates it).
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from longvil.agent.frames import (
+    FrameSource,
+    Keyframes,
+    condition_of,
+    extract_with_hands,
+    file_sha256,
+    given_keyframes,
+    open_frames,
+)
+from longvil.agent.parse import Label, ParsedStep
+from longvil.agent.records import (
+    CorrectionRecord,
+    PlanDocument,
+    SpatialRecord,
+    StepRecord,
+    TemporalRecord,
+    Trace,
+)
+from longvil.agent.tools import (
+    REGISTRY,
+    BackendContext,
+    CodeFix,
+    CodeItem,
+    CodeResult,
+    Evidence,
+    PlanFlag,
+    Registry,
+    Scene,
+    SpatialItem,
+    SpatialResult,
+    SpatialVerdict,
+    TemporalItem,
+    TemporalResult,
+    TemporalVerdict,
+    build_vlm,
+    is_pick_place,
+)
+from longvil.config import PipelineConfig
+from longvil.domain import PlanStep, canonical_name
+from longvil.errors import ConfigError, LongvilError, ModelReplyError
+from longvil.io_utils import atomic_write_json, atomic_write_text
+from longvil.program.check import IssueKind, check_blocks
+from longvil.program.compile import compile_steps
+from longvil.vlm.base import VLM
+from longvil.vlm.cache import Cache, CachedVLM
+
+log = logging.getLogger(__name__)
+
+KEYFRAME_NAMESPACE = "keyframes"
+KEYFRAME_VERSION = 1
+
+Extractor = Callable[[Path, bool, str, "int | None", str], Keyframes]
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers
+
+
+class _SharedFrames:
+    """A thread-safe, caching view of a frame source (roles read frames concurrently)."""
+
+    def __init__(self, inner: Any, capacity: int = 48) -> None:
+        self._inner = inner
+        self._lock = threading.Lock()
+        self._cache: OrderedDict[int, npt.NDArray[np.uint8]] = OrderedDict()
+        self._capacity = capacity
+
+    @property
+    def fps(self) -> float:
+        return float(self._inner.fps)
+
+    @property
+    def frame_count(self) -> int:
+        return int(self._inner.frame_count)
+
+    def read(self, index: int) -> npt.NDArray[np.uint8]:
+        with self._lock:
+            if index in self._cache:
+                self._cache.move_to_end(index)
+                return self._cache[index]
+            frame = np.asarray(self._inner.read(int(index)), dtype=np.uint8)
+            self._cache[index] = frame
+            if len(self._cache) > self._capacity:
+                self._cache.popitem(last=False)
+            return frame
+
+
+class CallBudget:
+    """Counts model calls (cache hits included, so a warm re-run takes the same path)."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.used = 0
+        self.skipped: list[str] = []
+
+    def left(self) -> int:
+        return self.limit - self.used
+
+    def allows(self, n: int = 1) -> bool:
+        return self.used + n <= self.limit
+
+    def spend(self, evidence: Evidence) -> None:
+        self.used += len(evidence.calls)
+
+
+def step_changes(old: PlanStep | None, new: PlanStep | None) -> list[str]:
+    """What differs between two versions of a step, in words."""
+    if old is None and new is None:
+        return []
+    if old is None:
+        return [f"added: {new.description if new else ''}"]
+    if new is None:
+        return [f"dropped: {old.description}"]
+    a, b = old.atomic(), new.atomic()
+    if len(a) != len(b) or any(x.op != y.op for x, y in zip(a, b, strict=False)):
+        return [f"action {old.description} -> {new.description}"]
+    out = []
+    for x, y in zip(a, b, strict=True):
+        if x.obj != y.obj:
+            out.append(f"{'object' if x.op.value == 'pick' else 'reference'} {x.obj!r} -> {y.obj!r}")
+        if x.rel != y.rel and x.rel is not None and y.rel is not None:
+            out.append(f"relation {x.rel.value} -> {y.rel.value}")
+    if old.frames != new.frames and new.frames:
+        out.append(f"frames {old.frames} -> {new.frames}")
+    return out
+
+
+def _subsample(frames: Sequence[int], limit: int) -> list[int]:
+    fs = sorted(set(frames))
+    if len(fs) <= limit:
+        return fs
+    idx = np.linspace(0, len(fs) - 1, limit).round().astype(int)
+    return [fs[i] for i in sorted(set(idx.tolist()))]
+
+
+def segment_of(
+    step: PlanStep | None,
+    keyframes: Sequence[int],
+    frame_count: int,
+    limit: int,
+    before: int | None = None,
+    after: int | None = None,
+) -> list[int]:
+    """The frames TemporalVerify looks at: the step's own frames (within the video); one frame is
+    widened by its neighbouring keyframes; none → the keyframes between the neighbouring steps."""
+    own = [f for f in (step.frames if step is not None else []) if 0 <= f < frame_count]
+    ks = sorted(keyframes)
+    if len(own) >= 2:
+        return _subsample(own, limit)
+    if len(own) == 1:
+        f = own[0]
+        prev = [k for k in ks if k < f][-1:]
+        nxt = [k for k in ks if k > f][:1]
+        return _subsample([*prev, f, *nxt], limit)
+    lo = before if before is not None else -1
+    hi = after if after is not None else frame_count
+    between = [k for k in ks if lo < k < hi]
+    return _subsample(between or ks, limit)
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+
+
+@dataclass
+class ImitationResult:
+    """A finished run: ``result`` is ``Result.json``'s content."""
+
+    result: dict[str, list[str]]
+    plan: PlanDocument
+    blocks: list[str]
+    trace: Trace
+    keyframe_outputs: dict[str, Path] = field(default_factory=dict)
+
+    def program_text(self) -> str:
+        lines = [
+            "# longvil imitate — robot program (parsed, never executed, by longvil's tools)",
+            f"# video: {self.plan.video}",
+            f"# objects: {', '.join(self.plan.objects)}",
+        ]
+        for i, (step, block) in enumerate(zip(self.plan.final, self.blocks, strict=False), start=1):
+            lines.append(f"# step {i}: {step.description}")
+            lines.extend(block.split("\n") if block else ["# (no code for this step)"])
+        return "\n".join(lines) + "\n"
+
+
+def write_outputs(res: ImitationResult, out_dir: Path) -> dict[str, Path]:
+    """Write ``Result.json``, ``plan.json``, ``program.py`` and ``trace.json`` into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "result": out_dir / "Result.json",
+        "plan": out_dir / "plan.json",
+        "program": out_dir / "program.py",
+        "trace": out_dir / "trace.json",
+    }
+    atomic_write_json(paths["result"], res.result)
+    atomic_write_json(paths["plan"], res.plan.model_dump(mode="json"))
+    atomic_write_text(paths["program"], res.program_text())
+    atomic_write_json(paths["trace"], res.trace.model_dump(mode="json"))
+    return {**paths, **res.keyframe_outputs}
+
+
+# --------------------------------------------------------------------------------------------
+# The pipeline
+
+
+class Pipeline:
+    """One configuration, run on any number of videos.
+
+    ``extractor`` replaces keyframe extraction (default: hand speed); ``vlms`` supplies ready
+    VLMs by backend name (a :class:`~longvil.vlm.scripted.ScriptedVLM` for ``scripted``);
+    ``cache`` is the request cache (default: ``$LONGVIL_CACHE_DIR`` when ``config.cache``).
+    """
+
+    def __init__(
+        self,
+        config: PipelineConfig,
+        registry: Registry | None = None,
+        extractor: Extractor | None = None,
+        vlms: Mapping[str, VLM] | None = None,
+        cache: Cache | None = None,
+        progress: bool = False,
+    ) -> None:
+        self.config = config
+        self.registry = registry or REGISTRY
+        self.extractor = extractor or extract_with_hands
+        self._given_vlms = dict(vlms or {})
+        self._cache = cache
+        self._vlms: dict[str, VLM] = {}
+        self._vlm_lock = threading.Lock()
+        self._roles: dict[tuple[str, str], Any] = {}
+        self.progress = progress
+
+    # -- construction -------------------------------------------------------------------------
+
+    @property
+    def cache(self) -> Cache | None:
+        if not self.config.cache:
+            return None
+        if self._cache is None:
+            self._cache = Cache(self.config.cache_dir)
+        return self._cache
+
+    def vlm(self, backend: str) -> VLM:
+        with self._vlm_lock:
+            if backend not in self._vlms:
+                raw = self._given_vlms.get(backend) or build_vlm(backend, self.config)
+                cache = self.cache if getattr(raw, "remote", False) else None
+                self._vlms[backend] = CachedVLM(raw, cache) if cache is not None else raw
+            return self._vlms[backend]
+
+    def role(self, role: str, backend: str | None = None) -> Any:
+        name = backend or self.config.role_backend(role)
+        key = (role, name)
+        if key not in self._roles:
+            ctx = BackendContext(name, self.config, self.vlm)
+            self._roles[key] = self.registry.create(name, role, ctx)
+        return self._roles[key]
+
+    def check_backends(self) -> None:
+        """Fail early (before any work) on an unknown backend or a role it does not provide."""
+        wanted = ["GetPlan", "GenerateCode"]
+        if self.config.preset.plan_reflection:
+            wanted += ["TemporalVerify", "SpatialVerify", "CorrectPlan"]
+        if self.config.preset.code_reflection:
+            wanted += ["CorrectCode"] + (["CodeVerify"] if self.config.code_verify == "vlm" else [])
+        for role in wanted:
+            name = self.config.role_backend(role)
+            if not self.registry.has(name):
+                raise ConfigError(f"unknown backend {name!r} (valid: {', '.join(self.registry.backends())})")
+            if not self.registry.has(name, role):
+                raise ConfigError(
+                    f"backend {name!r} does not provide {role} (it provides: {', '.join(self.registry.roles_of(name))})"
+                )
+
+    # -- keyframes ----------------------------------------------------------------------------
+
+    def keyframes(self, video: Path, frames: FrameSource, given: Sequence[int] | None = None,
+                  given_final: Sequence[int] | None = None) -> Keyframes:
+        if given is not None:
+            kf = given_keyframes(given, frames.fps, frames.frame_count, "given")
+            if given_final is not None:
+                fin = given_keyframes(given_final, frames.fps, frames.frame_count)
+                kf = kf.model_copy(update={"final": fin.final, "added": sorted(set(fin.final) - set(kf.initial)),
+                                           "completion": "given"})
+            return kf
+        condition = self.config.condition or condition_of(video)
+        params = {"completion": True, "condition": condition, "delta_frames": self.config.delta_frames,
+                  "hands": self.config.hands, "version": KEYFRAME_VERSION}
+        cache = self.cache
+        key = ""
+        if cache is not None:
+            key = file_sha256(video) + ":" + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+            hit = cache.get(KEYFRAME_NAMESPACE, key)
+            if isinstance(hit, dict):
+                try:
+                    return Keyframes.model_validate(hit)
+                except ValueError:
+                    pass
+        kf = self.extractor(video, True, condition, self.config.delta_frames, self.config.hands)
+        if cache is not None:
+            cache.put(KEYFRAME_NAMESPACE, key, kf.model_dump(mode="json"))
+        return kf
+
+    # -- run ----------------------------------------------------------------------------------
+
+    def run(
+        self,
+        video: str | Path,
+        objects: Sequence[str],
+        keyframes: Sequence[int] | None = None,
+        keyframes_final: Sequence[int] | None = None,
+        frames: FrameSource | None = None,
+    ) -> ImitationResult:
+        """Imitate one video.  Raises :class:`~longvil.errors.LongvilError` on bad input or a failed
+        backend; :func:`imitate` writes the trace even then."""
+        trace = Trace(video=str(video), objects=list(objects), config=self.config.describe())
+        self._trace = trace
+        started = time.monotonic()
+        try:
+            return self._run(Path(video), _check_objects(objects), keyframes, keyframes_final, frames, trace)
+        except LongvilError as exc:
+            trace.status, trace.error = "failed", str(exc)
+            raise
+        finally:
+            trace.wall_s = round(time.monotonic() - started, 3)
+            trace.summarize()
+
+    @property
+    def last_trace(self) -> Trace | None:
+        return getattr(self, "_trace", None)
+
+    def _run(
+        self,
+        video: Path,
+        objects: tuple[str, ...],
+        given: Sequence[int] | None,
+        given_final: Sequence[int] | None,
+        frames_in: FrameSource | None,
+        trace: Trace,
+    ) -> ImitationResult:
+        cfg = self.config
+        preset = cfg.preset
+        self.check_backends()
+        source: Any = frames_in if frames_in is not None else open_frames(video)
+        frames = _SharedFrames(source)
+        if frames_in is None and video.is_file():
+            trace.video_sha256 = file_sha256(video)
+        scene = Scene(frames, objects, str(video))
+        kf = self.keyframes(video, frames, given, given_final)
+        used = kf.final if preset.keyframe_completion else kf.initial
+        plan_doc = PlanDocument(
+            video=str(video), objects=list(objects), ablation=cfg.ablation.value, batched=cfg.batched,
+            keyframes=kf, keyframes_used=list(used),
+        )
+
+        # G_plan ------------------------------------------------------------------------------
+        get_plan = self.role("GetPlan")
+        try:
+            proposal = get_plan.get_plan(scene, used)
+        except ModelReplyError as exc:
+            trace.add("G_plan", "GetPlan", cfg.role_backend("GetPlan"), error=str(exc))
+            raise
+        n_steps = len(proposal.steps)
+        budget = CallBudget(cfg.call_budget(n_steps))
+        budget.spend(proposal.evidence)
+        trace.add("G_plan", "GetPlan", cfg.role_backend("GetPlan"), proposal.evidence,
+                  steps=list(range(1, n_steps + 1)), verdict=f"{n_steps} steps")
+        records = [
+            StepRecord(number=i, source=p.source, proposed=p.step, problems=list(p.problems), final=p.step,
+                       status="kept" if p.ok else "rejected")
+            for i, p in enumerate(proposal.steps, start=1)
+        ]
+
+        # R_plan ------------------------------------------------------------------------------
+        if preset.plan_reflection and records:
+            self._reflect_plan(scene, records, used, budget, trace)
+        final_steps: list[PlanStep] = []
+        for r in records:
+            if r.final is None:
+                r.status = "rejected"
+            else:
+                final_steps.append(r.final)
+        plan_doc.steps = records
+        plan_doc.final = final_steps
+        plan_doc.action_sequences = [str(a) for s in final_steps for a in s.atomic()]
+
+        # G_code / R_code --------------------------------------------------------------------
+        blocks = self._code(scene, final_steps, budget, trace, plan_doc)
+        trace.budget.steps, trace.budget.max_calls = n_steps, budget.limit
+        trace.budget.used, trace.budget.skipped = budget.used, budget.skipped
+        result = {"action_sequences": [s.sentence() for s in final_steps], "code": blocks}
+        return ImitationResult(result, plan_doc, blocks, trace)
+
+    # -- R_plan -------------------------------------------------------------------------------
+
+    def _reflect_plan(
+        self, scene: Scene, records: list[StepRecord], keyframes: Sequence[int], budget: CallBudget, trace: Trace
+    ) -> None:
+        cfg = self.config
+        count = scene.frames.frame_count
+        t_items: list[TemporalItem] = []
+        s_items: list[SpatialItem] = []
+        for i, r in enumerate(records):
+            if r.proposed is None:
+                continue
+            before = next((records[j].proposed.frames[-1] for j in range(i - 1, -1, -1)
+                           if records[j].proposed is not None and records[j].proposed.frames), None)  # type: ignore[union-attr]
+            after = next((records[j].proposed.frames[0] for j in range(i + 1, len(records))
+                          if records[j].proposed is not None and records[j].proposed.frames), None)  # type: ignore[union-attr]
+            seg = segment_of(r.proposed, keyframes, count, cfg.segment_frames, before, after)
+            r.segment = seg
+            if not seg:
+                continue
+            t_items.append(TemporalItem(r.number, r.proposed, seg))
+            if is_pick_place(r.proposed):
+                s_items.append(SpatialItem(r.number, r.proposed, seg[-1]))
+
+        temporal, spatial = self._verify(scene, t_items, s_items, budget, trace)
+
+        flags: list[PlanFlag] = []
+        for r in records:
+            reasons: list[str] = []
+            tv = temporal.get(r.number)
+            sv = spatial.get(r.number)
+            if r.proposed is None:
+                reasons += r.problems or ["the proposal was rejected"]
+            if tv is not None:
+                r.temporal = TemporalRecord(
+                    label=tv.label.value, explanation=tv.explanation,
+                    relation=tv.relation.value if tv.relation else None,
+                    observed=tv.observed.description if tv.observed else None, problems=list(tv.problems),
+                )
+                if tv.label is not Label.YES:
+                    reasons.append(f"temporal check: {tv.label.value}")
+            if sv is not None and r.proposed is not None:
+                consistent = _spatially_consistent(r.proposed, sv)
+                r.spatial = SpatialRecord(
+                    frame=r.segment[-1] if r.segment else None, relation=sv.relation.value if sv.relation else None,
+                    subject=sv.subject, reference=sv.reference, consistent=consistent,
+                    sentence=sv.explanation, problems=list(sv.problems),
+                )
+                if not consistent:
+                    reasons.append(_spatial_reason(r.proposed, sv))
+            r.flagged = reasons
+            if reasons:
+                flags.append(PlanFlag(r.number, r.proposed, r.source, r.segment, tv, sv, tuple(r.problems)))
+            elif r.proposed is not None:
+                r.status = "verified"
+        if not flags:
+            return
+        plan = [r.proposed for r in records]
+        corrections: dict[int, ParsedStep] = {}
+        backend = cfg.role_backend("CorrectPlan")
+        if budget.allows() or not self._paid("CorrectPlan"):
+            result = self.role("CorrectPlan").correct(scene, plan, flags)
+            budget.spend(result.evidence)
+            corrections = result.corrections
+            evidence = result.evidence
+        else:
+            budget.skipped.append("CorrectPlan")
+            evidence = Evidence(summary="skipped: the call budget is spent")
+        changed_all: list[str] = []
+        for flag in flags:
+            r = records[flag.number - 1]
+            corr = corrections.get(flag.number)
+            new, rec = _apply_correction(r, flag, corr)
+            r.correction = rec
+            if new is not None and r.proposed is not None and not new.frames:
+                new = new.model_copy(update={"frames": r.proposed.frames})
+            changes = step_changes(r.proposed, new)
+            rec.changes = changes
+            r.final = new
+            r.status = "corrected" if changes and new is not None else ("rejected" if new is None else "kept")
+            changed_all += [f"step {flag.number}: {c}" for c in changes]
+        trace.add("R_plan", "CorrectPlan", backend, evidence, steps=[f.number for f in flags],
+                  verdict=f"{len([c for c in changed_all])} change(s)", changed=changed_all)
+
+    def _verify(
+        self,
+        scene: Scene,
+        t_items: list[TemporalItem],
+        s_items: list[SpatialItem],
+        budget: CallBudget,
+        trace: Trace,
+    ) -> tuple[dict[int, TemporalVerdict], dict[int, SpatialVerdict]]:
+        cfg = self.config
+        tv_role, sv_role = self.role("TemporalVerify"), self.role("SpatialVerify")
+        tv_backend, sv_backend = cfg.role_backend("TemporalVerify"), cfg.role_backend("SpatialVerify")
+        if cfg.batched:
+            t_groups = [t_items] if t_items else []
+            s_groups = [s_items] if s_items else []
+        else:
+            t_groups = [[it] for it in t_items]
+            s_groups = [[it] for it in s_items]
+        jobs: list[tuple[str, list[Any]]] = [("T", g) for g in t_groups] + [("S", g) for g in s_groups]
+        paid = {"T": self._paid("TemporalVerify"), "S": self._paid("SpatialVerify")}
+        allowed, room = [], budget.left()
+        for job in jobs:
+            if paid[job[0]]:
+                if room <= 0:
+                    continue
+                room -= 1
+            allowed.append(job)
+        for kind, g in (j for j in jobs if j not in allowed):
+            budget.skipped.append(f"{'TemporalVerify' if kind == 'T' else 'SpatialVerify'} step(s) {[i.number for i in g]}")
+
+        def run(job: tuple[str, list[Any]]) -> TemporalResult | SpatialResult | Exception:
+            kind, group = job
+            try:
+                if kind == "T":
+                    return tv_role.verify(scene, group)  # type: ignore[no-any-return]
+                return sv_role.verify(scene, group)  # type: ignore[no-any-return]
+            except ModelReplyError as exc:
+                return exc
+
+        from tqdm import tqdm
+
+        with ThreadPoolExecutor(max_workers=max(1, min(cfg.concurrency, len(allowed) or 1))) as pool:
+            results = list(
+                tqdm(pool.map(run, allowed), total=len(allowed), desc="plan reflection", unit="call",
+                     file=sys.stderr, disable=not self.progress, leave=False)
+            )
+        temporal: dict[int, TemporalVerdict] = {}
+        spatial: dict[int, SpatialVerdict] = {}
+        for (kind, group), res in zip(allowed, results, strict=True):
+            numbers = [it.number for it in group]
+            if isinstance(res, Exception):
+                if kind == "T":
+                    for n in numbers:
+                        temporal[n] = TemporalVerdict(n, Label.UNCLEAR, str(res), problems=(str(res),))
+                else:
+                    for n in numbers:
+                        spatial[n] = SpatialVerdict(n, None, None, None, "", (str(res),))
+                trace.add("R_plan", "TemporalVerify" if kind == "T" else "SpatialVerify",
+                          tv_backend if kind == "T" else sv_backend, steps=numbers, error=str(res))
+                continue
+            budget.spend(res.evidence)
+            if isinstance(res, TemporalResult):
+                temporal.update(res.verdicts)
+                verdict = ", ".join(f"{n}:{v.label.value}" for n, v in sorted(res.verdicts.items()))
+                trace.add("R_plan", "TemporalVerify", tv_backend, res.evidence, numbers, verdict)
+            else:
+                spatial.update(res.verdicts)
+                items = {it.number: it for it in group}
+                verdict = ", ".join(
+                    f"{n}:{v.relation.value if v.relation else '?'}"
+                    f"{'' if _spatially_consistent(items[n].step, v) else ' (differs)'}"
+                    for n, v in sorted(res.verdicts.items()) if n in items
+                )
+                trace.add("R_plan", "SpatialVerify", sv_backend, res.evidence, numbers, verdict)
+        return temporal, spatial
+
+    # -- G_code and R_code --------------------------------------------------------------------
+
+    def _code(
+        self, scene: Scene, steps: list[PlanStep], budget: CallBudget, trace: Trace, plan_doc: PlanDocument
+    ) -> list[str]:
+        cfg = self.config
+        if not steps:
+            return []
+        numbers = list(range(1, len(steps) + 1))
+        gen_backend = cfg.role_backend("GenerateCode")
+        gen: CodeResult
+        if self._paid("GenerateCode", gen_backend) and not budget.allows():
+            budget.skipped.append("GenerateCode")
+            gen_backend = "compiler"
+        gen = self.role("GenerateCode", gen_backend).generate(scene, steps)
+        budget.spend(gen.evidence)
+        blocks = [gen.blocks.get(n, "") for n in numbers]
+        trace.add("G_code", "GenerateCode", gen_backend, gen.evidence, numbers, f"{len(gen.blocks)} block(s)")
+
+        conformance = cfg.code_verify == "static" or not cfg.preset.code_reflection
+        expected = [s.atomic() for s in steps]
+        report = check_blocks(blocks, scene.objects, expected if conformance else None)
+        issues = {b.index + 1: [str(i) for i in b.issues] for b in report.blocks if b.issues}
+        trace.add("R_code", "CodeVerify", "static", Evidence(summary=report.summary(),
+                  data={"issues": {str(k): v for k, v in issues.items()}}), numbers,
+                  "ok" if report.ok else f"{len(issues)} failing block(s)")
+
+        if not cfg.preset.code_reflection:
+            for b in report.blocks:
+                if any(i.kind is IssueKind.OBJECT for i in b.issues):
+                    blocks[b.index] = ""
+                    trace.add("R_code", "CodeVerify", "static", Evidence(summary="blanked: names an object outside the list"),
+                              [b.index + 1], "blanked", [f"block {b.index + 1}: blanked (unknown object)"])
+            plan_doc.code_issues = report.summary().split("; ") if not report.ok else []
+            return blocks
+
+        failing: dict[int, list[str]] = {n: list(v) for n, v in issues.items()}
+        if cfg.code_verify == "vlm":
+            ok_numbers = [n for n in numbers if n not in failing]
+            if ok_numbers and (budget.left() >= 2 or not self._paid("CodeVerify")):
+                items = [CodeItem(n, steps[n - 1], blocks[n - 1]) for n in ok_numbers]
+                res = self.role("CodeVerify").verify(scene, items)
+                budget.spend(res.evidence)
+                wrong = [n for n, j in res.verdicts.items() if j.ok is False]
+                for n in wrong:
+                    failing[n] = [f"block {n}: {res.verdicts[n].reason or 'the reviewer found it wrong'}"]
+                trace.add("R_code", "CodeVerify", cfg.role_backend("CodeVerify"), res.evidence, ok_numbers,
+                          "ok" if not wrong else f"wrong: {wrong}")
+            elif ok_numbers:
+                budget.skipped.append("CodeVerify")
+        if failing:
+            blocks = self._correct_code(scene, steps, blocks, failing, budget, trace, conformance)
+        final = check_blocks(blocks, scene.objects, expected if conformance else None)
+        plan_doc.code_issues = [str(i) for i in final.issues]
+        return blocks
+
+    def _correct_code(
+        self,
+        scene: Scene,
+        steps: list[PlanStep],
+        blocks: list[str],
+        failing: dict[int, list[str]],
+        budget: CallBudget,
+        trace: Trace,
+        conformance: bool,
+    ) -> list[str]:
+        cfg = self.config
+        blocks = list(blocks)
+        fixes = [CodeFix(n, steps[n - 1], blocks[n - 1], tuple(failing[n])) for n in sorted(failing)]
+        backend = cfg.role_backend("CorrectCode")
+        if self._paid("CorrectCode", backend) and not budget.allows():
+            budget.skipped.append("CorrectCode")
+            backend = "compiler"
+        res = self.role("CorrectCode", backend).correct(scene, fixes)
+        budget.spend(res.evidence)
+        candidate = list(blocks)
+        for n, code in res.blocks.items():
+            candidate[n - 1] = code
+        expected = [s.atomic() for s in steps]
+        check = check_blocks(candidate, scene.objects, expected if conformance else None)
+        still = {b.index + 1 for b in check.blocks if b.issues} & set(failing)
+        changed = []
+        for f in fixes:
+            if f.number in res.blocks and f.number not in still and res.blocks[f.number] != f.block:
+                changed.append(f"block {f.number}: corrected ({'; '.join(f.errors)[:200]})")
+        trace.add("R_code", "CorrectCode", backend, res.evidence, [f.number for f in fixes],
+                  "fixed" if not still else f"still failing: {sorted(still)}", changed)
+        blocks = [candidate[i] if (i + 1) not in still else blocks[i] for i in range(len(blocks))]
+        if still:
+            compiled = compile_steps([steps[n - 1].atomic() for n in sorted(still)])
+            for n, code in zip(sorted(still), compiled, strict=True):
+                blocks[n - 1] = code
+            trace.add("R_code", "CorrectCode", "compiler",
+                      Evidence(summary="the correction did not pass the static check; compiled from the plan"),
+                      sorted(still), "recompiled", [f"block {n}: recompiled from the plan" for n in sorted(still)])
+        return blocks
+
+    def _paid(self, role: str, backend: str | None = None) -> bool:
+        """Does this role's implementation call a model (and so count against the budget)?"""
+        return bool(getattr(self.role(role, backend), "calls_model", False))
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def _check_objects(objects: Sequence[str]) -> tuple[str, ...]:
+    names = [str(o).strip() for o in objects if str(o).strip()]
+    if not names:
+        raise ConfigError("the object list is empty (give --objects \"a,b,c\" or --task SAMPLE.json)")
+    seen: dict[str, str] = {}
+    for n in names:
+        key = canonical_name(n)
+        if key in seen:
+            raise ConfigError(f"object {n!r} is listed twice")
+        seen[key] = n
+    return tuple(names)
+
+
+def _spatially_consistent(step: PlanStep, sv: SpatialVerdict) -> bool:
+    acts = step.atomic()
+    if sv.relation is None:
+        return False
+    if sv.relation != acts[-1].rel:
+        return False
+    if sv.reference is not None and sv.subject is not None:
+        pair = (sv.subject, sv.reference)
+        if pair not in ((acts[0].obj, acts[-1].obj), (acts[-1].obj, acts[0].obj)):
+            return False
+        if pair == (acts[-1].obj, acts[0].obj):
+            return False  # the relation was stated the other way round
+    elif sv.reference is not None and sv.reference != acts[-1].obj:
+        return False
+    return True
+
+
+def _spatial_reason(step: PlanStep, sv: SpatialVerdict) -> str:
+    acts = step.atomic()
+    if sv.relation is None:
+        return "spatial check: no relation observed" + (f" ({'; '.join(sv.problems)})" if sv.problems else "")
+    said = f"the {sv.subject or acts[0].obj} is {sv.relation.prose} the {sv.reference or acts[-1].obj}"
+    return f"spatial check: {said}, the plan says {acts[-1].rel.prose if acts[-1].rel else '?'} the {acts[-1].obj}"
+
+
+def _apply_correction(
+    r: StepRecord, flag: PlanFlag, corr: ParsedStep | None
+) -> tuple[PlanStep | None, CorrectionRecord]:
+    if corr is not None and corr.ok:
+        return corr.step, CorrectionRecord(by="CorrectPlan")
+    note = ""
+    if corr is not None:
+        note = "CorrectPlan's answer was rejected: " + "; ".join(corr.problems)
+    elif flag.number:
+        note = "CorrectPlan gave no answer for this step"
+    sv, step = flag.spatial, r.proposed
+    if step is not None and is_pick_place(step) and sv is not None and sv.relation is not None:
+        acts = step.atomic()
+        subject = sv.subject or acts[0].obj
+        reference = sv.reference or acts[-1].obj
+        if subject == acts[0].obj and reference is not None and reference != subject:
+            fixed = PlanStep.pick_place(str(acts[0].obj), reference, sv.relation, step.frames, step.explanation)
+            return fixed, CorrectionRecord(by="SpatialVerify", note=note + "; used the observed relation")
+    tv = flag.temporal
+    if tv is not None and tv.observed is not None:
+        obs = tv.observed.model_copy(update={"frames": step.frames if step is not None else tv.observed.frames})
+        return obs, CorrectionRecord(by="TemporalVerify", note=note + "; used the observed action")
+    if step is None:
+        return None, CorrectionRecord(by="none", note=note + "; the rejected step is dropped")
+    return step, CorrectionRecord(by="none", note=note + "; the step is kept")
+
+
+def read_object_list(task_path: str | Path) -> list[str]:
+    """Only ``object_list`` from a LongVILBench sample: nothing else of the file (its actions,
+    positions, code — the ground truth) is returned, so nothing else can reach the pipeline."""
+    import json
+
+    path = Path(task_path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except ValueError:
+        raise ConfigError(f"{path}: not valid JSON") from None
+    objects = data.get("object_list") if isinstance(data, dict) else None
+    if not isinstance(objects, list) or not all(isinstance(o, str) for o in objects) or not objects:
+        raise ConfigError(f"{path}: field 'object_list' must be a non-empty list of names")
+    return [str(o) for o in objects]
+
+
+def imitate(
+    video: str | Path,
+    objects: Sequence[str],
+    out_dir: str | Path,
+    config: PipelineConfig | None = None,
+    *,
+    pipeline: Pipeline | None = None,
+    keyframes: Sequence[int] | None = None,
+    keyframes_final: Sequence[int] | None = None,
+    progress: bool = False,
+) -> ImitationResult:
+    """Run the pipeline on one video and write its outputs.  On failure only ``trace.json`` is
+    written (with the error) and the error is raised."""
+    pipe = pipeline or Pipeline(config or PipelineConfig(), progress=progress)
+    out = Path(out_dir)
+    try:
+        res = pipe.run(video, objects, keyframes, keyframes_final)
+    except LongvilError:
+        trace = pipe.last_trace
+        if trace is not None:
+            atomic_write_json(out / "trace.json", trace.model_dump(mode="json"))
+        raise
+    res.keyframe_outputs = write_outputs(res, out)
+    return res

@@ -1,0 +1,194 @@
+"""What a run writes: ``trace.json`` (every tool call) and ``plan.json`` (the plan's history).
+
+Both are pydantic models.  A trace entry of a model call carries its role, backend, model,
+endpoint (a URL without credentials), request hash, latency, tokens, cost, whether the cache
+answered, the reply text, the verdict and what changed — so a ``trace.json`` is also a replay
+transcript (``--backend replay --replay trace.json``).  No credential is ever part of either.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+from longvil.agent.frames import Keyframes
+from longvil.agent.tools import CallInfo, Evidence
+from longvil.domain import PlanStep
+
+TRACE_VERSION = 1
+
+Stage = Literal["G_plan", "R_plan", "G_code", "R_code"]
+
+
+class TraceEntry(BaseModel):
+    seq: int
+    stage: Stage
+    role: str
+    backend: str
+    steps: list[int] = Field(default_factory=list)
+    verdict: str | None = None
+    changed: list[str] = Field(default_factory=list)
+    summary: str = ""
+    evidence: dict[str, Any] = Field(default_factory=dict)
+    # the model call, when the role made one
+    model: str | None = None
+    endpoint: str | None = None
+    request_hash: str | None = None
+    latency_s: float = 0.0
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    cost_usd: float = 0.0
+    cached: bool = False
+    http_attempts: int = 0
+    images: list[str] = Field(default_factory=list)
+    reply: str | None = None
+    error: str | None = None
+
+    @property
+    def is_call(self) -> bool:
+        return self.request_hash is not None
+
+
+class UsageSummary(BaseModel):
+    calls: int = 0
+    cached_calls: int = 0
+    http_attempts: int = 0
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    cost_usd: float = 0.0
+    calls_by_role: dict[str, int] = Field(default_factory=dict)
+
+
+class Budget(BaseModel):
+    steps: int = 0
+    max_calls: int = 0
+    used: int = 0
+    skipped: list[str] = Field(default_factory=list)
+
+
+class Trace(BaseModel):
+    version: int = TRACE_VERSION
+    status: Literal["ok", "failed"] = "ok"
+    error: str | None = None
+    video: str = ""
+    video_sha256: str | None = None
+    objects: list[str] = Field(default_factory=list)
+    config: dict[str, Any] = Field(default_factory=dict)
+    budget: Budget = Field(default_factory=Budget)
+    usage: UsageSummary = Field(default_factory=UsageSummary)
+    wall_s: float = 0.0
+    entries: list[TraceEntry] = Field(default_factory=list)
+
+    def add(
+        self,
+        stage: Stage,
+        role: str,
+        backend: str,
+        evidence: Evidence | None = None,
+        steps: list[int] | None = None,
+        verdict: str | None = None,
+        changed: list[str] | None = None,
+        error: str | None = None,
+    ) -> list[TraceEntry]:
+        """Append one entry per model call of ``evidence`` (one entry if there was none)."""
+        ev = evidence or Evidence()
+        calls: list[CallInfo | None] = list(ev.calls) or [None]
+        made = []
+        for call in calls:
+            entry = TraceEntry(
+                seq=len(self.entries) + 1,
+                stage=stage,
+                role=role,
+                backend=backend,
+                steps=list(steps or []),
+                verdict=verdict,
+                changed=list(changed or []),
+                summary=ev.summary,
+                evidence=dict(ev.data),
+                error=error,
+            )
+            if call is not None:
+                entry.model = call.model
+                entry.endpoint = call.endpoint
+                entry.request_hash = call.request_hash
+                entry.latency_s = call.latency_s
+                entry.prompt_tokens = call.prompt_tokens
+                entry.completion_tokens = call.completion_tokens
+                entry.cost_usd = call.cost_usd
+                entry.cached = call.cached
+                entry.http_attempts = call.http_attempts
+                entry.images = list(call.images)
+                entry.reply = call.reply
+            self.entries.append(entry)
+            made.append(entry)
+        return made
+
+    def summarize(self) -> UsageSummary:
+        calls = [e for e in self.entries if e.is_call]
+        self.usage = UsageSummary(
+            calls=len(calls),
+            cached_calls=sum(1 for e in calls if e.cached),
+            http_attempts=sum(e.http_attempts for e in calls),
+            prompt_tokens=sum(e.prompt_tokens for e in calls),
+            completion_tokens=sum(e.completion_tokens for e in calls),
+            cost_usd=round(sum(e.cost_usd for e in calls), 6),
+            calls_by_role=dict(Counter(e.role for e in calls)),
+        )
+        return self.usage
+
+
+class TemporalRecord(BaseModel):
+    label: str
+    explanation: str = ""
+    relation: str | None = None
+    observed: str | None = None
+    problems: list[str] = Field(default_factory=list)
+
+
+class SpatialRecord(BaseModel):
+    frame: int | None = None
+    relation: str | None = None
+    subject: str | None = None
+    reference: str | None = None
+    consistent: bool | None = None
+    sentence: str = ""
+    problems: list[str] = Field(default_factory=list)
+
+
+class CorrectionRecord(BaseModel):
+    by: str
+    changes: list[str] = Field(default_factory=list)
+    note: str = ""
+
+
+StepStatus = Literal["kept", "verified", "corrected", "rejected"]
+
+
+class StepRecord(BaseModel):
+    number: int
+    source: str
+    proposed: PlanStep | None = None
+    problems: list[str] = Field(default_factory=list)
+    segment: list[int] = Field(default_factory=list)
+    temporal: TemporalRecord | None = None
+    spatial: SpatialRecord | None = None
+    flagged: list[str] = Field(default_factory=list)
+    correction: CorrectionRecord | None = None
+    final: PlanStep | None = None
+    status: StepStatus = "kept"
+
+
+class PlanDocument(BaseModel):
+    version: int = TRACE_VERSION
+    video: str = ""
+    objects: list[str] = Field(default_factory=list)
+    ablation: str = "D"
+    batched: bool = False
+    keyframes: Keyframes | None = None
+    keyframes_used: list[int] = Field(default_factory=list)
+    steps: list[StepRecord] = Field(default_factory=list)
+    final: list[PlanStep] = Field(default_factory=list)
+    action_sequences: list[str] = Field(default_factory=list)
+    code_issues: list[str] = Field(default_factory=list)

@@ -1,0 +1,149 @@
+"""Pipeline configuration and the paper's ablation presets.
+
+=====  ===================  ====================  ===============  ===============
+preset keyframe completion   plan reflection        code reflection  paper row
+=====  ===================  ====================  ===============  ===============
+A      no                   no                    no               base
+B      yes                  no                    no               +keyframe completion
+C      yes                  yes                   no               +R_plan
+D      yes                  yes                   yes              +R_code (default)
+=====  ===================  ====================  ===============  ===============
+
+Which backend answers each role: ``backend`` for the visual roles (GetPlan, TemporalVerify,
+SpatialVerify, CorrectPlan); GenerateCode is the deterministic ``compiler`` unless
+``codegen="vlm"``; CodeVerify always runs the static checker and, with ``code_verify="vlm"``,
+asks ``backend`` too; CorrectCode asks ``backend`` (the compiler stands in when a correction
+fails the static check or the call budget is spent).  ``roles`` overrides any of these by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from longvil.errors import ConfigError
+
+ROLES: tuple[str, ...] = (
+    "GetPlan",
+    "TemporalVerify",
+    "SpatialVerify",
+    "CorrectPlan",
+    "GenerateCode",
+    "CodeVerify",
+    "CorrectCode",
+)
+
+
+class Ablation(StrEnum):
+    A = "A"
+    B = "B"
+    C = "C"
+    D = "D"
+
+
+@dataclass(frozen=True)
+class AblationPreset:
+    name: Ablation
+    keyframe_completion: bool
+    plan_reflection: bool
+    code_reflection: bool
+    description: str
+
+
+ABLATIONS: dict[Ablation, AblationPreset] = {
+    Ablation.A: AblationPreset(Ablation.A, False, False, False, "base: keyframes, GetPlan, GenerateCode"),
+    Ablation.B: AblationPreset(Ablation.B, True, False, False, "+ keyframe completion"),
+    Ablation.C: AblationPreset(Ablation.C, True, True, False, "+ plan reflection (R_plan)"),
+    Ablation.D: AblationPreset(Ablation.D, True, True, True, "+ code reflection (R_code)"),
+}
+
+
+class VLMOptions(BaseModel):
+    """How to reach the model (never the key itself: only the name of its variable)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    preset: str | None = None
+    model: str | None = None
+    base_url: str | None = None
+    api_key_env: str | None = None
+    timeout_s: float = Field(120.0, gt=0)
+    attempts: int = Field(5, ge=1, le=20)
+    backoff_s: float = Field(0.5, ge=0)
+    price: tuple[float, float] | None = None
+    replay: Path | None = None
+    script: Path | None = None
+
+
+class PipelineConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    backend: str = "openai"
+    roles: dict[str, str] = Field(default_factory=dict)
+    ablation: Ablation = Ablation.D
+    batched: bool = False
+    codegen: Literal["compiler", "vlm"] = "compiler"
+    code_verify: Literal["static", "vlm"] = "static"
+    temperature: float = Field(0.0, ge=0, le=2)
+    max_tokens: int = Field(1500, ge=16)
+    max_side: int = Field(768, ge=64, le=4096)
+    jpeg_quality: int = Field(85, ge=30, le=100)
+    max_calls: int | None = Field(None, ge=1)
+    concurrency: int = Field(4, ge=1, le=32)
+    segment_frames: int = Field(6, ge=2, le=16)
+    cache: bool = True
+    cache_dir: Path | None = None
+    force_cache: bool = False
+    hands: str = "auto"
+    delta_frames: int | None = Field(None, ge=1)
+    condition: Literal["clean", "complex"] | None = None
+    vlm: VLMOptions = Field(default_factory=VLMOptions)
+
+    @field_validator("roles")
+    @classmethod
+    def _roles(cls, v: dict[str, str]) -> dict[str, str]:
+        for role in v:
+            if role not in ROLES:
+                raise ValueError(f"unknown role {role!r} (roles: {', '.join(ROLES)})")
+        return v
+
+    @property
+    def preset(self) -> AblationPreset:
+        return ABLATIONS[self.ablation]
+
+    def role_backend(self, role: str) -> str:
+        """The backend that answers ``role`` under this configuration."""
+        if role not in ROLES:
+            raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ROLES)})")
+        if role in self.roles:
+            return self.roles[role]
+        if role == "GenerateCode":
+            return "compiler" if self.codegen == "compiler" else self.backend
+        return self.backend
+
+    def call_budget(self, steps: int) -> int:
+        """The most model calls one video may make with ``steps`` plan steps (see docs/calls.md)."""
+        if self.max_calls is not None:
+            return self.max_calls
+        return 5 if self.batched else 2 * steps + 4
+
+    def describe(self) -> dict[str, object]:
+        """The configuration as written to ``trace.json`` (no secret is part of it)."""
+        return self.model_dump(mode="json")
+
+
+def parse_role_overrides(items: list[str] | None) -> dict[str, str]:
+    """``["GetPlan=vision", ...]`` → ``{"GetPlan": "vision"}``."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        role, sep, backend = item.partition("=")
+        if not sep or not role.strip() or not backend.strip():
+            raise ConfigError(f"--role takes ROLE=BACKEND, not {item!r}")
+        if role.strip() not in ROLES:
+            raise ConfigError(f"unknown role {role.strip()!r} (roles: {', '.join(ROLES)})")
+        out[role.strip()] = backend.strip()
+    return out

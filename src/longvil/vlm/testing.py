@@ -1,0 +1,244 @@
+"""An OpenAI-compatible chat-completions server on 127.0.0.1 that answers from a script.
+
+It speaks the real wire protocol (``POST /v1/chat/completions``, ``GET /v1/models``), so the
+official ``openai`` SDK talks to it exactly as to a hosted model; tests and demos use it to run
+``longvil imitate --backend openai --base-url http://127.0.0.1:PORT/v1`` over a real socket.
+
+A script maps a tool role (sent by longvil in the ``X-Longvil-Role`` header) — or ``role#step``
+for one plan step (``X-Longvil-Steps``) — to a list of items consumed in order: a reply text,
+a :class:`Fault` (an HTTP error with headers, e.g. 429 + ``Retry-After``) or a :class:`Slow`
+reply (for timeouts).  Every request is recorded with its headers, texts and images.
+
+    with ChatServer(RoleScript({"GetPlan": [plan_text]})) as server:
+        ... server.url ...  server.requests ...
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import Any, Union
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Answer with an HTTP error."""
+
+    status: int = 500
+    headers: Mapping[str, str] = field(default_factory=dict)
+    message: str = "scripted failure"
+
+
+@dataclass(frozen=True)
+class Slow:
+    """Wait ``seconds`` before answering with ``then``."""
+
+    seconds: float
+    then: str = ""
+
+
+Item = Union[str, Fault, Slow]
+
+
+@dataclass
+class RecordedRequest:
+    path: str
+    headers: dict[str, str]
+    body: dict[str, Any]
+
+    @property
+    def role(self) -> str:
+        return self.headers.get("x-longvil-role", "")
+
+    @property
+    def steps(self) -> str:
+        return self.headers.get("x-longvil-steps", "")
+
+    def _parts(self) -> Iterable[dict[str, Any]]:
+        for m in self.body.get("messages", []):
+            content = m.get("content")
+            if isinstance(content, str):
+                yield {"type": "text", "text": content}
+            elif isinstance(content, list):
+                yield from (p for p in content if isinstance(p, dict))
+
+    @property
+    def texts(self) -> list[str]:
+        return [str(p.get("text", "")) for p in self._parts() if p.get("type") == "text"]
+
+    @property
+    def image_urls(self) -> list[str]:
+        return [
+            str(p.get("image_url", {}).get("url", ""))
+            for p in self._parts()
+            if p.get("type") == "image_url"
+        ]
+
+    @property
+    def frame_labels(self) -> list[int]:
+        """Frame numbers of the ``Frame N:`` labels that precede images."""
+        out: list[int] = []
+        for t in self.texts:
+            t = t.strip()
+            if t.startswith("Frame ") and t.endswith(":") and t[6:-1].isdigit():
+                out.append(int(t[6:-1]))
+        return out
+
+
+Responder = Callable[[RecordedRequest], Item]
+
+
+class RoleScript:
+    """Replies per role (or ``role#step``), in order.  Exhaustion answers HTTP 500 naming it."""
+
+    def __init__(self, script: Mapping[str, Sequence[Item]], fallback: Responder | None = None) -> None:
+        self._queues = {k: list(v) for k, v in script.items()}
+        self._fallback = fallback
+        self._lock = threading.Lock()
+
+    def __call__(self, req: RecordedRequest) -> Item:
+        keys = [f"{req.role}#{req.steps}", req.role] if req.steps else [req.role]
+        with self._lock:
+            for k in keys:
+                q = self._queues.get(k)
+                if q:
+                    return q.pop(0)
+        if self._fallback is not None:
+            return self._fallback(req)
+        return Fault(500, {}, f"script has no reply left for {keys[0]}")
+
+    def remaining(self) -> dict[str, int]:
+        with self._lock:
+            return {k: len(v) for k, v in self._queues.items() if v}
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: _Server
+    protocol_version = "HTTP/1.1"
+
+    def log_message(self, format: str, *args: Any) -> None:
+        pass
+
+    def _send(self, status: int, payload: Any, headers: Mapping[str, str] | None = None) -> None:
+        data = json.dumps(payload).encode("utf-8")
+        self.send_response(status)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        for k, v in (headers or {}).items():
+            self.send_header(k, v)
+        self.end_headers()
+        self.wfile.write(data)
+
+    def do_GET(self) -> None:
+        if self.path.rstrip("/").endswith("/models"):
+            self._send(200, {"object": "list", "data": [{"id": self.server.model, "object": "model"}]})
+        else:
+            self._send(404, {"error": {"message": f"no route {self.path}"}})
+
+    def do_POST(self) -> None:
+        length = int(self.headers.get("Content-Length") or 0)
+        raw = self.rfile.read(length) if length else b""
+        try:
+            body = json.loads(raw or b"{}")
+        except ValueError:
+            self._send(400, {"error": {"message": "body is not JSON"}})
+            return
+        if not self.path.rstrip("/").endswith("/chat/completions"):
+            self._send(404, {"error": {"message": f"no route {self.path}"}})
+            return
+        req = RecordedRequest(self.path, {k.lower(): v for k, v in self.headers.items()}, body)
+        owner = self.server.owner
+        with owner._lock:
+            owner.requests.append(req)
+        item = owner.responder(req)
+        if isinstance(item, Slow):
+            time.sleep(item.seconds)
+            item = item.then
+        if isinstance(item, Fault):
+            self._send(
+                item.status,
+                {"error": {"message": item.message, "type": "scripted", "code": item.status}},
+                item.headers,
+            )
+            return
+        text = str(item)
+        n_images = len(req.image_urls)
+        prompt_tokens = sum(len(t) for t in req.texts) // 4 + 85 * n_images
+        completion_tokens = max(1, len(text) // 4)
+        self._send(
+            200,
+            {
+                "id": f"chatcmpl-{len(owner.requests)}",
+                "object": "chat.completion",
+                "created": int(time.time()),
+                "model": str(body.get("model") or self.server.model),
+                "choices": [
+                    {
+                        "index": 0,
+                        "message": {"role": "assistant", "content": text},
+                        "finish_reason": "stop",
+                    }
+                ],
+                "usage": {
+                    "prompt_tokens": prompt_tokens,
+                    "completion_tokens": completion_tokens,
+                    "total_tokens": prompt_tokens + completion_tokens,
+                },
+            },
+        )
+
+
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True
+    owner: ChatServer
+    model: str
+
+
+class ChatServer:
+    """A real HTTP server on ``127.0.0.1:port`` (port 0 picks a free one); a context manager."""
+
+    def __init__(self, responder: Responder, port: int = 0, model: str = "scripted-vlm") -> None:
+        self.responder = responder
+        self.requests: list[RecordedRequest] = []
+        self._lock = threading.Lock()
+        self._httpd = _Server(("127.0.0.1", port), _Handler)
+        self._httpd.owner = self
+        self._httpd.model = model
+        self._thread: threading.Thread | None = None
+
+    @property
+    def port(self) -> int:
+        return int(self._httpd.server_address[1])
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/v1"
+
+    def start(self) -> ChatServer:
+        self._thread = threading.Thread(target=self._httpd.serve_forever, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._httpd.shutdown()
+        self._httpd.server_close()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+
+    def __enter__(self) -> ChatServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def count(self, role: str | None = None) -> int:
+        with self._lock:
+            return sum(1 for r in self.requests if role is None or r.role == role)
+
+    def roles(self) -> list[str]:
+        with self._lock:
+            return [r.role for r in self.requests]
