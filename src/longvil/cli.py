@@ -102,7 +102,6 @@ def _run_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-
 # --------------------------------------------------------------------------------------------
 # imitate
 
@@ -136,10 +135,18 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("video", type=Path, metavar="VIDEO")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--objects", type=_objects, metavar='"a,b,c"', help="the objects in the scene")
-    src.add_argument("--task", type=Path, metavar="SAMPLE.json", help="take object_list (only) from a sample")
+    src.add_argument(
+        "--task", type=Path, metavar="SAMPLE.json", help="take object_list (only) from a sample"
+    )
     p.add_argument("--out", required=True, type=Path, metavar="DIR")
-    p.add_argument("--backend", default="openai", help="backend of the visual roles (openai, replay, scripted, vision, ...)")
-    p.add_argument("--role", action="append", metavar="ROLE=BACKEND", help="answer one role by another backend")
+    p.add_argument(
+        "--backend",
+        default="openai",
+        help="backend of the visual roles (openai, replay, scripted, vision, ...)",
+    )
+    p.add_argument(
+        "--role", action="append", metavar="ROLE=BACKEND", help="answer one role by another backend"
+    )
     p.add_argument("--model", help="model name (default: the preset's)")
     p.add_argument("--base-url", metavar="URL", help="any OpenAI-compatible endpoint")
     p.add_argument("--preset", help="gpt-4o, qwen-vl-max, gemini, vllm, ollama, lmstudio")
@@ -147,25 +154,48 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--ablation", choices=("A", "B", "C", "D"), default="D")
     p.add_argument("--batched", action="store_true", help="verify all steps in one call per check")
     p.add_argument("--codegen", choices=("compiler", "vlm"), default="compiler")
-    p.add_argument("--code-verify", choices=("static", "vlm"), default="static",
-                   help="static checker only, or static checker then the model")
+    p.add_argument(
+        "--code-verify",
+        choices=("static", "vlm"),
+        default="static",
+        help="static checker only, or static checker then the model",
+    )
     p.add_argument("--temperature", type=float, default=0.0)
     p.add_argument("--max-side", type=int, default=768, metavar="N", help="longest image side sent")
     p.add_argument("--max-tokens", type=int, default=1500)
-    p.add_argument("--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)")
+    p.add_argument(
+        "--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)"
+    )
     p.add_argument("--timeout", type=float, default=120.0, metavar="S", help="per-call timeout")
-    p.add_argument("--retries", type=int, default=4, metavar="N", help="retries after the first attempt")
+    p.add_argument(
+        "--retries", type=int, default=4, metavar="N", help="retries after the first attempt"
+    )
     p.add_argument("--backoff", type=float, default=0.5, metavar="S", help="first retry delay")
-    p.add_argument("--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens")
+    p.add_argument(
+        "--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens"
+    )
     p.add_argument("--concurrency", type=int, default=4, metavar="N")
     p.add_argument("--replay", type=Path, metavar="FILE", help="transcript for --backend replay")
     p.add_argument("--script", type=Path, metavar="FILE", help="replies for --backend scripted")
-    p.add_argument("--keyframes", metavar="LIST|FILE", help="use these keyframes (0,43,75 or keyframes.json)")
-    p.add_argument("--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)")
-    p.add_argument("--delta-frames", type=int, metavar="N", help="keyframe-completion gap threshold")
-    p.add_argument("--cache-dir", type=Path, metavar="DIR", help="default $LONGVIL_CACHE_DIR or ~/.cache/longvil")
+    p.add_argument(
+        "--keyframes", metavar="LIST|FILE", help="use these keyframes (0,43,75 or keyframes.json)"
+    )
+    p.add_argument(
+        "--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)"
+    )
+    p.add_argument(
+        "--delta-frames", type=int, metavar="N", help="keyframe-completion gap threshold"
+    )
+    p.add_argument(
+        "--cache-dir",
+        type=Path,
+        metavar="DIR",
+        help="default $LONGVIL_CACHE_DIR or ~/.cache/longvil",
+    )
     p.add_argument("--no-cache", action="store_true", help="do not read or write the request cache")
-    p.add_argument("--force-cache", action="store_true", help="cache calls even with temperature > 0")
+    p.add_argument(
+        "--force-cache", action="store_true", help="cache calls even with temperature > 0"
+    )
     p.set_defaults(handler=_run_imitate)
 
 
@@ -217,7 +247,9 @@ def _run_imitate(args: argparse.Namespace) -> int:
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
     pipeline = Pipeline(config, progress=sys.stderr.isatty())
-    res = imitate(args.video, objects, args.out, pipeline=pipeline, keyframes=given, keyframes_final=final)
+    res = imitate(
+        args.video, objects, args.out, pipeline=pipeline, keyframes=given, keyframes_final=final
+    )
     u = res.trace.usage
     print(f"{len(res.plan.final)} step(s), {len(res.plan.action_sequences)} atomic action(s)")
     for sentence in res.result["action_sequences"]:

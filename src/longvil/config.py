@@ -55,7 +55,9 @@ class AblationPreset:
 
 
 ABLATIONS: dict[Ablation, AblationPreset] = {
-    Ablation.A: AblationPreset(Ablation.A, False, False, False, "base: keyframes, GetPlan, GenerateCode"),
+    Ablation.A: AblationPreset(
+        Ablation.A, False, False, False, "base: keyframes, GetPlan, GenerateCode"
+    ),
     Ablation.B: AblationPreset(Ablation.B, True, False, False, "+ keyframe completion"),
     Ablation.C: AblationPreset(Ablation.C, True, True, False, "+ plan reflection (R_plan)"),
     Ablation.D: AblationPreset(Ablation.D, True, True, True, "+ code reflection (R_code)"),

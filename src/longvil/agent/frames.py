@@ -12,6 +12,7 @@ the caller supplies (``--keyframes``: a list, or a ``keyframes.json`` written be
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import re
 from collections.abc import Callable, Sequence
@@ -65,7 +66,7 @@ def extract_with_hands(
 ) -> Keyframes:
     """Keyframes from hand speed (:func:`longvil.video.keyframes.extract_keyframes`)."""
     try:
-        from longvil.video import keyframes as kf
+        kf = importlib.import_module("longvil.video.keyframes")
     except ImportError as exc:
         raise ConfigError(
             f"keyframe extraction is not available ({exc}); give the keyframes with --keyframes"
@@ -88,7 +89,9 @@ def extract_with_hands(
     )
 
 
-def given_keyframes(frames: Sequence[int], fps: float, frame_count: int, source: str = "given") -> Keyframes:
+def given_keyframes(
+    frames: Sequence[int], fps: float, frame_count: int, source: str = "given"
+) -> Keyframes:
     """Keyframes supplied by the caller (validated against the video's length)."""
     ks = sorted({int(f) for f in frames})
     bad = [k for k in ks if k < 0 or k >= frame_count]
@@ -119,7 +122,9 @@ def read_keyframes_arg(text: str) -> tuple[list[int], list[int] | None]:
         if final is None and isinstance(data.get("added"), list) and isinstance(initial, list):
             final = sorted({*initial, *data["added"]})
         if isinstance(initial, list):
-            return [int(x) for x in initial], ([int(x) for x in final] if isinstance(final, list) else None)
+            return [int(x) for x in initial], (
+                [int(x) for x in final] if isinstance(final, list) else None
+            )
     raise ConfigError(f"--keyframes {text}: expected a list of frame numbers or a keyframes.json")
 
 
@@ -139,10 +144,10 @@ def open_frames(video: Path) -> Any:
     if not video.is_file():
         raise VideoError(f"{video}: no such video file")
     try:
-        from longvil.video.io import open_video
+        io = importlib.import_module("longvil.video.io")
     except ImportError:
         return _Cv2Frames(video)
-    return open_video(str(video))
+    return io.open_video(str(video))
 
 
 class _Cv2Frames:

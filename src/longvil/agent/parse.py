@@ -17,6 +17,7 @@ Accepted sentence forms (case, articles, list markers and Markdown emphasis do n
 from __future__ import annotations
 
 import ast
+import itertools
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -114,7 +115,9 @@ class ParsedStep:
         return self.step is not None
 
 
-_LIST_MARKER_RE = re.compile(r"^\s*(?:[-*•>]+|\d+[.)]|step\s*\d+\s*[:.)-]|action\s*\d+\s*[:.)-])\s*", re.I)
+_LIST_MARKER_RE = re.compile(
+    r"^\s*(?:[-*•>]+|\d+[.)]|step\s*\d+\s*[:.)-]|action\s*\d+\s*[:.)-])\s*", re.I
+)
 _FRAMES_RE = re.compile(r"\(\s*(?:key\s*)?frames?\s*:?\s*([0-9][0-9,\s\-–]*?)\s*\)", re.I)
 _REASON_RE = re.compile(r"\[([^\[\]]*)\]\s*$")
 _PICK_RE = re.compile(
@@ -170,18 +173,28 @@ def _relation_and_reference(tail: str, obj_text: str) -> tuple[Relation | None, 
     obj_words = [w for w in re.split(r"\s+", obj_text.strip()) if w]
     if obj_words and t.lower().startswith(obj_text.strip().lower()):
         t = t[len(obj_text.strip()) :].strip()
-    elif t.lower().startswith("the ") and obj_words and t.lower()[4:].startswith(obj_words[-1].lower()):
+    elif (
+        t.lower().startswith("the ")
+        and obj_words
+        and t.lower()[4:].startswith(obj_words[-1].lower())
+    ):
         t = t[4 + len(obj_words[-1]) :].strip()
     found = find_relation_phrase(t)
     if found is None or found[1] != 0:
         what = t.split(" the ")[0] if " the " in t else t
-        return None, "", f"no spatial relation in {what!r} (expected one of: {', '.join(r.prose for r in Relation)})"
+        return (
+            None,
+            "",
+            f"no spatial relation in {what!r} (expected one of: {', '.join(r.prose for r in Relation)})",
+        )
     rel, _, end = found
     ref = t[end:].strip()
     m = re.match(r"^(?:the\s+)?(?:top|inside)\s+of\s+", ref, re.I)
     if m and rel in (Relation.TOP, Relation.INTO):
         ref = ref[m.end() :]
-    if re.match(r"^and\s+(?:to\s+the\s+|in\s+|on\s+)?(?:left|right|front|behind|back|top)", ref, re.I):
+    if re.match(
+        r"^and\s+(?:to\s+the\s+|in\s+|on\s+)?(?:left|right|front|behind|back|top)", ref, re.I
+    ):
         return None, "", f"compound relation {t!r}: only one dominant relation is allowed"
     return rel, ref.strip().rstrip(".,;"), None
 
@@ -205,7 +218,9 @@ def parse_action_sentence(text: str, object_list: Sequence[str]) -> ParsedStep |
         mentions = {k: v for k, v in ((obj_text, obj), (ref_text, ref)) if v is not None and k}
         if problems or obj is None or ref is None or rel is None:
             return ParsedStep(text.strip(), None, tuple(problems), mentions)
-        return ParsedStep(text.strip(), PlanStep.pick_place(obj, ref, rel, frames, reason), (), mentions)
+        return ParsedStep(
+            text.strip(), PlanStep.pick_place(obj, ref, rel, frames, reason), (), mentions
+        )
     m = _DRAWER_RE.match(head)
     if m:
         verb = m.group("verb").lower()
@@ -213,7 +228,11 @@ def parse_action_sentence(text: str, object_list: Sequence[str]) -> ParsedStep |
         drawer_text = m.group("obj")
         drawers = [o for o in object_list if object_kind(o) is ObjectKind.DRAWER]
         if not drawers:
-            return ParsedStep(text.strip(), None, (f"there is no drawer in the object list ({', '.join(object_list)})",))
+            return ParsedStep(
+                text.strip(),
+                None,
+                (f"there is no drawer in the object list ({', '.join(object_list)})",),
+            )
         return ParsedStep(
             text.strip(), PlanStep.single(action, frames, reason), (), {drawer_text: drawers[0]}
         )
@@ -247,9 +266,7 @@ def _trim_segment(seg: str) -> str:
     seg = seg.strip()
     while seg:
         last = seg[-1]
-        if last in ",'\"“” \t":
-            seg = seg[:-1]
-        elif last == "]" and seg.count("[") < seg.count("]"):
+        if last in ",'\"“” \t" or (last == "]" and seg.count("[") < seg.count("]")):
             seg = seg[:-1]
         else:
             break
@@ -310,14 +327,21 @@ def parse_action_item(item: Any, object_list: Sequence[str]) -> ParsedStep:
     if not isinstance(item, Mapping):
         return ParsedStep(str(item), None, ("an action must be a JSON object or a sentence",))
     source = str(dict(item))
-    kind = str(_field(item, "type", "action", "op", "kind") or "").lower().replace("-", "_").replace(" ", "_")
+    kind = (
+        str(_field(item, "type", "action", "op", "kind") or "")
+        .lower()
+        .replace("-", "_")
+        .replace(" ", "_")
+    )
     frames = _as_frames(_field(item, "frames", "frame", "keyframes"))
     reason = str(_field(item, "reason", "explanation", "justification", "evidence") or "")
     sentence = _field(item, "sentence", "description", "text")
     if kind in ("open", "open_drawer", "close", "close_drawer"):
         drawers = [o for o in object_list if object_kind(o) is ObjectKind.DRAWER]
         if not drawers:
-            return ParsedStep(source, None, (f"there is no drawer in the object list ({', '.join(object_list)})",))
+            return ParsedStep(
+                source, None, (f"there is no drawer in the object list ({', '.join(object_list)})",)
+            )
         action = Action.open() if kind.startswith("open") else Action.close()
         return ParsedStep(source, PlanStep.single(action, frames, reason))
     obj_text = _field(item, "object", "obj", "picked", "picked_object", "manipulated_object")
@@ -327,7 +351,10 @@ def parse_action_item(item: Any, object_list: Sequence[str]) -> ParsedStep:
             return ParsedStep(source, None, (f"not an action: {sentence[:120]!r}",))
         if parsed.step is not None and (frames or reason):
             step = parsed.step.model_copy(
-                update={"frames": frames or parsed.step.frames, "explanation": reason or parsed.step.explanation}
+                update={
+                    "frames": frames or parsed.step.frames,
+                    "explanation": reason or parsed.step.explanation,
+                }
             )
             return ParsedStep(source, step, parsed.problems, parsed.mentions)
         return parsed
@@ -371,7 +398,9 @@ def _json_list(data: Any, *keys: str) -> list[Any] | None:
 _PLAN_KEYS = ("actions", "steps", "plan", "action_sequences", "action_list")
 
 
-def parse_plan(text: str, data: Any, object_list: Sequence[str], role: str = "GetPlan") -> list[ParsedStep]:
+def parse_plan(
+    text: str, data: Any, object_list: Sequence[str], role: str = "GetPlan"
+) -> list[ParsedStep]:
     """A plan reply → its steps (rejected ones included, with their problems).
 
     JSON first (``{"actions": [...]}`` or a list); otherwise the action sentences of the text.
@@ -386,7 +415,9 @@ def parse_plan(text: str, data: Any, object_list: Sequence[str], role: str = "Ge
     if not sentences:
         if re.search(r"\bno (?:actions?|manipulation)\b", text, re.I) and len(text) < 400:
             return []
-        raise ModelReplyError(role, "the reply holds no JSON plan and no action sentence", text[:500])
+        raise ModelReplyError(
+            role, "the reply holds no JSON plan and no action sentence", text[:500]
+        )
     out = []
     for s in sentences:
         parsed = parse_action_sentence(s, object_list)
@@ -467,11 +498,16 @@ def _relation_value(value: Any) -> Relation | None:
 def parse_temporal(text: str, data: Any, object_list: Sequence[str]) -> TemporalReply:
     """A TemporalVerify reply → label (Yes/No/Unclear), explanation, suggested relation, and the
     action the verifier says it saw.  A reply with no label is ``Unclear`` with a problem noted."""
-    if isinstance(data, Mapping) and _label(_field(data, "answer", "label", "verdict", "consistent")) is not None:
+    if (
+        isinstance(data, Mapping)
+        and _label(_field(data, "answer", "label", "verdict", "consistent")) is not None
+    ):
         label = _label(_field(data, "answer", "label", "verdict", "consistent"))
         assert label is not None
         observed_item = _field(data, "observed_action", "observed", "action")
-        observed = parse_action_item(observed_item, object_list) if observed_item is not None else None
+        observed = (
+            parse_action_item(observed_item, object_list) if observed_item is not None else None
+        )
         rel = _relation_value(_field(data, "relation", "suggested_relation", "correct_relation"))
         if rel is None and observed is not None and observed.step is not None:
             rel = observed.step.atomic()[-1].rel
@@ -494,7 +530,12 @@ def parse_temporal(text: str, data: Any, object_list: Sequence[str]) -> Temporal
             observed = p
             break
     rel = _suggested_relation(text)
-    if rel is None and label is not Label.YES and observed is not None and observed.step is not None:
+    if (
+        rel is None
+        and label is not Label.YES
+        and observed is not None
+        and observed.step is not None
+    ):
         rel = observed.step.atomic()[-1].rel
     return TemporalReply(label, explanation or text.strip()[:500], rel, observed, problems)
 
@@ -509,10 +550,14 @@ def parse_spatial_sentence(sentence: str, object_list: Sequence[str]) -> Spatial
     line = _clean_line(sentence).rstrip(".")
     m = _SPATIAL_RE.match(line)
     if m is None:
-        return SpatialReply(None, None, None, sentence, (f"not a spatial statement: {sentence[:120]!r}",))
+        return SpatialReply(
+            None, None, None, sentence, (f"not a spatial statement: {sentence[:120]!r}",)
+        )
     found = find_relation_phrase(m.group("rest"))
     if found is None or found[1] != 0:
-        return SpatialReply(None, None, None, sentence, (f"no spatial relation in {sentence[:120]!r}",))
+        return SpatialReply(
+            None, None, None, sentence, (f"no spatial relation in {sentence[:120]!r}",)
+        )
     rel, _, end = found
     ref_text = m.group("rest")[end:].strip()
     ref_text = re.sub(r"^(?:the\s+)?(?:top|inside)\s+of\s+", "", ref_text, flags=re.I)
@@ -536,7 +581,9 @@ def parse_spatial(text: str, data: Any, object_list: Sequence[str]) -> SpatialRe
         reply = parse_spatial_sentence(ln, object_list)
         if reply.relation is not None:
             return reply
-    return SpatialReply(None, None, None, text.strip()[:300], ("the reply states no spatial relation",))
+    return SpatialReply(
+        None, None, None, text.strip()[:300], ("the reply states no spatial relation",)
+    )
 
 
 def _spatial_item(item: Mapping[str, Any], object_list: Sequence[str]) -> SpatialReply:
@@ -583,7 +630,9 @@ _SEGMENT_RE = re.compile(r"^\W*(?:step|action)\s*(\d+)\b", re.I | re.M)
 def _text_segments(text: str, steps: Sequence[int]) -> dict[int, str]:
     """Split a batched free-text reply into per-step segments (``Step 2: ...`` headers, else
     ``Video Summary:`` / ``Query Answer:`` blocks in order)."""
-    marks = [(int(m.group(1)), m.start()) for m in _SEGMENT_RE.finditer(text) if int(m.group(1)) in steps]
+    marks = [
+        (int(m.group(1)), m.start()) for m in _SEGMENT_RE.finditer(text) if int(m.group(1)) in steps
+    ]
     if marks:
         out: dict[int, str] = {}
         for (n, a), (_, b) in zip(marks, [*marks[1:], (0, len(text))], strict=True):
@@ -598,7 +647,7 @@ def _text_segments(text: str, steps: Sequence[int]) -> dict[int, str]:
             return dict(zip(steps, segs, strict=False))
         return {steps[0]: text} if steps else {}
     bounds = [*starts, len(text)]
-    segs = [text[a:b] for a, b in zip(bounds, bounds[1:], strict=False)]
+    segs = [text[a:b] for a, b in itertools.pairwise(bounds)]
     return dict(zip(steps, segs, strict=False))
 
 
@@ -609,7 +658,9 @@ def parse_temporal_batch(
     items = _json_list(data, "verdicts", "results", "steps", "answers")
     if items is not None:
         return {n: parse_temporal("", it, object_list) for n, it in _by_step(items, steps).items()}
-    return {n: parse_temporal(seg, None, object_list) for n, seg in _text_segments(text, steps).items()}
+    return {
+        n: parse_temporal(seg, None, object_list) for n, seg in _text_segments(text, steps).items()
+    }
 
 
 def parse_spatial_batch(
@@ -623,7 +674,12 @@ def parse_spatial_batch(
     per step; a sentence is matched to the step whose (object, reference) it names, else by order."""
     items = _json_list(data, "relations", "results", "steps", "answers")
     if items is not None:
-        return {n: _spatial_item(it, object_list) if isinstance(it, Mapping) else parse_spatial(str(it), None, object_list) for n, it in _by_step(items, steps).items()}
+        return {
+            n: _spatial_item(it, object_list)
+            if isinstance(it, Mapping)
+            else parse_spatial(str(it), None, object_list)
+            for n, it in _by_step(items, steps).items()
+        }
     segs = _text_segments(text, steps)
     if len(segs) > 1:
         return {n: parse_spatial(seg, None, object_list) for n, seg in segs.items()}
@@ -705,7 +761,9 @@ def extract_code_blocks(text: str, data: Any = None) -> list[str]:
         for it in items:
             if isinstance(it, str):
                 out.append(_strip_markers(it))
-            elif isinstance(it, Mapping) and isinstance(_field(it, "code", "block", "program"), str):
+            elif isinstance(it, Mapping) and isinstance(
+                _field(it, "code", "block", "program"), str
+            ):
                 out.append(_strip_markers(str(_field(it, "code", "block", "program"))))
         return out
     if isinstance(data, Mapping) and isinstance(_field(data, "code", "program"), str):
@@ -775,9 +833,17 @@ def parse_code_verdicts(text: str, data: Any, n_blocks: int) -> list[CodeVerdict
                 ok = None if label is None else label is Label.YES
                 out[n - 1] = CodeVerdict(ok, str(_field(it, "reason", "explanation") or ""))
         return out
-    analyses = [ln for ln in candidate_lines(text) if "code analysis" in ln.lower() or ln.lstrip("-* ").startswith(("✅", "❌"))]
+    analyses = [
+        ln
+        for ln in candidate_lines(text)
+        if "code analysis" in ln.lower() or ln.lstrip("-* ").startswith(("✅", "❌"))
+    ]
     if not analyses:
-        analyses = [ln for ln in candidate_lines(text) if re.match(r"^\W*(?:block|code)\s*\d+\s*[:.-]", ln, re.I)]
+        analyses = [
+            ln
+            for ln in candidate_lines(text)
+            if re.match(r"^\W*(?:block|code)\s*\d+\s*[:.-]", ln, re.I)
+        ]
     for i, ln in enumerate(analyses[:n_blocks]):
         body = re.sub(r"^.*?code analysis\]?\s*[:：]\s*", "", ln, flags=re.I)
         if "❌" in body or re.search(r"\b(?:no|incorrect|wrong|error|mismatch)\b", body, re.I):

@@ -153,7 +153,9 @@ def step_changes(old: PlanStep | None, new: PlanStep | None) -> list[str]:
     out = []
     for x, y in zip(a, b, strict=True):
         if x.obj != y.obj:
-            out.append(f"{'object' if x.op.value == 'pick' else 'reference'} {x.obj!r} -> {y.obj!r}")
+            out.append(
+                f"{'object' if x.op.value == 'pick' else 'reference'} {x.obj!r} -> {y.obj!r}"
+            )
         if x.rel != y.rel and x.rel is not None and y.rel is not None:
             out.append(f"relation {x.rel.value} -> {y.rel.value}")
     if old.frames != new.frames and new.frames:
@@ -303,7 +305,9 @@ class Pipeline:
         for role in wanted:
             name = self.config.role_backend(role)
             if not self.registry.has(name):
-                raise ConfigError(f"unknown backend {name!r} (valid: {', '.join(self.registry.backends())})")
+                raise ConfigError(
+                    f"unknown backend {name!r} (valid: {', '.join(self.registry.backends())})"
+                )
             if not self.registry.has(name, role):
                 raise ConfigError(
                     f"backend {name!r} does not provide {role} (it provides: {', '.join(self.registry.roles_of(name))})"
@@ -311,18 +315,33 @@ class Pipeline:
 
     # -- keyframes ----------------------------------------------------------------------------
 
-    def keyframes(self, video: Path, frames: FrameSource, given: Sequence[int] | None = None,
-                  given_final: Sequence[int] | None = None) -> Keyframes:
+    def keyframes(
+        self,
+        video: Path,
+        frames: FrameSource,
+        given: Sequence[int] | None = None,
+        given_final: Sequence[int] | None = None,
+    ) -> Keyframes:
         if given is not None:
             kf = given_keyframes(given, frames.fps, frames.frame_count, "given")
             if given_final is not None:
                 fin = given_keyframes(given_final, frames.fps, frames.frame_count)
-                kf = kf.model_copy(update={"final": fin.final, "added": sorted(set(fin.final) - set(kf.initial)),
-                                           "completion": "given"})
+                kf = kf.model_copy(
+                    update={
+                        "final": fin.final,
+                        "added": sorted(set(fin.final) - set(kf.initial)),
+                        "completion": "given",
+                    }
+                )
             return kf
         condition = self.config.condition or condition_of(video)
-        params = {"completion": True, "condition": condition, "delta_frames": self.config.delta_frames,
-                  "hands": self.config.hands, "version": KEYFRAME_VERSION}
+        params = {
+            "completion": True,
+            "condition": condition,
+            "delta_frames": self.config.delta_frames,
+            "hands": self.config.hands,
+            "version": KEYFRAME_VERSION,
+        }
         cache = self.cache
         key = ""
         if cache is not None:
@@ -354,7 +373,9 @@ class Pipeline:
         self._trace = trace
         started = time.monotonic()
         try:
-            return self._run(Path(video), _check_objects(objects), keyframes, keyframes_final, frames, trace)
+            return self._run(
+                Path(video), _check_objects(objects), keyframes, keyframes_final, frames, trace
+            )
         except LongvilError as exc:
             trace.status, trace.error = "failed", str(exc)
             raise
@@ -386,8 +407,12 @@ class Pipeline:
         kf = self.keyframes(video, frames, given, given_final)
         used = kf.final if preset.keyframe_completion else kf.initial
         plan_doc = PlanDocument(
-            video=str(video), objects=list(objects), ablation=cfg.ablation.value, batched=cfg.batched,
-            keyframes=kf, keyframes_used=list(used),
+            video=str(video),
+            objects=list(objects),
+            ablation=cfg.ablation.value,
+            batched=cfg.batched,
+            keyframes=kf,
+            keyframes_used=list(used),
         )
 
         # G_plan ------------------------------------------------------------------------------
@@ -400,11 +425,23 @@ class Pipeline:
         n_steps = len(proposal.steps)
         budget = CallBudget(cfg.call_budget(n_steps))
         budget.spend(proposal.evidence)
-        trace.add("G_plan", "GetPlan", cfg.role_backend("GetPlan"), proposal.evidence,
-                  steps=list(range(1, n_steps + 1)), verdict=f"{n_steps} steps")
+        trace.add(
+            "G_plan",
+            "GetPlan",
+            cfg.role_backend("GetPlan"),
+            proposal.evidence,
+            steps=list(range(1, n_steps + 1)),
+            verdict=f"{n_steps} steps",
+        )
         records = [
-            StepRecord(number=i, source=p.source, proposed=p.step, problems=list(p.problems), final=p.step,
-                       status="kept" if p.ok else "rejected")
+            StepRecord(
+                number=i,
+                source=p.source,
+                proposed=p.step,
+                problems=list(p.problems),
+                final=p.step,
+                status="kept" if p.ok else "rejected",
+            )
             for i, p in enumerate(proposal.steps, start=1)
         ]
 
@@ -431,7 +468,12 @@ class Pipeline:
     # -- R_plan -------------------------------------------------------------------------------
 
     def _reflect_plan(
-        self, scene: Scene, records: list[StepRecord], keyframes: Sequence[int], budget: CallBudget, trace: Trace
+        self,
+        scene: Scene,
+        records: list[StepRecord],
+        keyframes: Sequence[int],
+        budget: CallBudget,
+        trace: Trace,
     ) -> None:
         cfg = self.config
         count = scene.frames.frame_count
@@ -440,10 +482,9 @@ class Pipeline:
         for i, r in enumerate(records):
             if r.proposed is None:
                 continue
-            before = next((records[j].proposed.frames[-1] for j in range(i - 1, -1, -1)
-                           if records[j].proposed is not None and records[j].proposed.frames), None)  # type: ignore[union-attr]
-            after = next((records[j].proposed.frames[0] for j in range(i + 1, len(records))
-                          if records[j].proposed is not None and records[j].proposed.frames), None)  # type: ignore[union-attr]
+            spans = [rec.proposed.frames if rec.proposed is not None else [] for rec in records]
+            before = next((spans[j][-1] for j in range(i - 1, -1, -1) if spans[j]), None)
+            after = next((spans[j][0] for j in range(i + 1, len(records)) if spans[j]), None)
             seg = segment_of(r.proposed, keyframes, count, cfg.segment_frames, before, after)
             r.segment = seg
             if not seg:
@@ -463,24 +504,32 @@ class Pipeline:
                 reasons += r.problems or ["the proposal was rejected"]
             if tv is not None:
                 r.temporal = TemporalRecord(
-                    label=tv.label.value, explanation=tv.explanation,
+                    label=tv.label.value,
+                    explanation=tv.explanation,
                     relation=tv.relation.value if tv.relation else None,
-                    observed=tv.observed.description if tv.observed else None, problems=list(tv.problems),
+                    observed=tv.observed.description if tv.observed else None,
+                    problems=list(tv.problems),
                 )
                 if tv.label is not Label.YES:
                     reasons.append(f"temporal check: {tv.label.value}")
             if sv is not None and r.proposed is not None:
                 consistent = _spatially_consistent(r.proposed, sv)
                 r.spatial = SpatialRecord(
-                    frame=r.segment[-1] if r.segment else None, relation=sv.relation.value if sv.relation else None,
-                    subject=sv.subject, reference=sv.reference, consistent=consistent,
-                    sentence=sv.explanation, problems=list(sv.problems),
+                    frame=r.segment[-1] if r.segment else None,
+                    relation=sv.relation.value if sv.relation else None,
+                    subject=sv.subject,
+                    reference=sv.reference,
+                    consistent=consistent,
+                    sentence=sv.explanation,
+                    problems=list(sv.problems),
                 )
                 if not consistent:
                     reasons.append(_spatial_reason(r.proposed, sv))
             r.flagged = reasons
             if reasons:
-                flags.append(PlanFlag(r.number, r.proposed, r.source, r.segment, tv, sv, tuple(r.problems)))
+                flags.append(
+                    PlanFlag(r.number, r.proposed, r.source, r.segment, tv, sv, tuple(r.problems))
+                )
             elif r.proposed is not None:
                 r.status = "verified"
         if not flags:
@@ -507,10 +556,21 @@ class Pipeline:
             changes = step_changes(r.proposed, new)
             rec.changes = changes
             r.final = new
-            r.status = "corrected" if changes and new is not None else ("rejected" if new is None else "kept")
+            r.status = (
+                "corrected"
+                if changes and new is not None
+                else ("rejected" if new is None else "kept")
+            )
             changed_all += [f"step {flag.number}: {c}" for c in changes]
-        trace.add("R_plan", "CorrectPlan", backend, evidence, steps=[f.number for f in flags],
-                  verdict=f"{len([c for c in changed_all])} change(s)", changed=changed_all)
+        trace.add(
+            "R_plan",
+            "CorrectPlan",
+            backend,
+            evidence,
+            steps=[f.number for f in flags],
+            verdict=f"{len([c for c in changed_all])} change(s)",
+            changed=changed_all,
+        )
 
     def _verify(
         self,
@@ -522,14 +582,19 @@ class Pipeline:
     ) -> tuple[dict[int, TemporalVerdict], dict[int, SpatialVerdict]]:
         cfg = self.config
         tv_role, sv_role = self.role("TemporalVerify"), self.role("SpatialVerify")
-        tv_backend, sv_backend = cfg.role_backend("TemporalVerify"), cfg.role_backend("SpatialVerify")
+        tv_backend, sv_backend = (
+            cfg.role_backend("TemporalVerify"),
+            cfg.role_backend("SpatialVerify"),
+        )
         if cfg.batched:
             t_groups = [t_items] if t_items else []
             s_groups = [s_items] if s_items else []
         else:
             t_groups = [[it] for it in t_items]
             s_groups = [[it] for it in s_items]
-        jobs: list[tuple[str, list[Any]]] = [("T", g) for g in t_groups] + [("S", g) for g in s_groups]
+        jobs: list[tuple[str, list[Any]]] = [("T", g) for g in t_groups] + [
+            ("S", g) for g in s_groups
+        ]
         paid = {"T": self._paid("TemporalVerify"), "S": self._paid("SpatialVerify")}
         allowed, room = [], budget.left()
         for job in jobs:
@@ -539,7 +604,9 @@ class Pipeline:
                 room -= 1
             allowed.append(job)
         for kind, g in (j for j in jobs if j not in allowed):
-            budget.skipped.append(f"{'TemporalVerify' if kind == 'T' else 'SpatialVerify'} step(s) {[i.number for i in g]}")
+            budget.skipped.append(
+                f"{'TemporalVerify' if kind == 'T' else 'SpatialVerify'} step(s) {[i.number for i in g]}"
+            )
 
         def run(job: tuple[str, list[Any]]) -> TemporalResult | SpatialResult | Exception:
             kind, group = job
@@ -552,10 +619,19 @@ class Pipeline:
 
         from tqdm import tqdm
 
-        with ThreadPoolExecutor(max_workers=max(1, min(cfg.concurrency, len(allowed) or 1))) as pool:
+        with ThreadPoolExecutor(
+            max_workers=max(1, min(cfg.concurrency, len(allowed) or 1))
+        ) as pool:
             results = list(
-                tqdm(pool.map(run, allowed), total=len(allowed), desc="plan reflection", unit="call",
-                     file=sys.stderr, disable=not self.progress, leave=False)
+                tqdm(
+                    pool.map(run, allowed),
+                    total=len(allowed),
+                    desc="plan reflection",
+                    unit="call",
+                    file=sys.stderr,
+                    disable=not self.progress,
+                    leave=False,
+                )
             )
         temporal: dict[int, TemporalVerdict] = {}
         spatial: dict[int, SpatialVerdict] = {}
@@ -564,12 +640,19 @@ class Pipeline:
             if isinstance(res, Exception):
                 if kind == "T":
                     for n in numbers:
-                        temporal[n] = TemporalVerdict(n, Label.UNCLEAR, str(res), problems=(str(res),))
+                        temporal[n] = TemporalVerdict(
+                            n, Label.UNCLEAR, str(res), problems=(str(res),)
+                        )
                 else:
                     for n in numbers:
                         spatial[n] = SpatialVerdict(n, None, None, None, "", (str(res),))
-                trace.add("R_plan", "TemporalVerify" if kind == "T" else "SpatialVerify",
-                          tv_backend if kind == "T" else sv_backend, steps=numbers, error=str(res))
+                trace.add(
+                    "R_plan",
+                    "TemporalVerify" if kind == "T" else "SpatialVerify",
+                    tv_backend if kind == "T" else sv_backend,
+                    steps=numbers,
+                    error=str(res),
+                )
                 continue
             budget.spend(res.evidence)
             if isinstance(res, TemporalResult):
@@ -582,7 +665,8 @@ class Pipeline:
                 verdict = ", ".join(
                     f"{n}:{v.relation.value if v.relation else '?'}"
                     f"{'' if _spatially_consistent(items[n].step, v) else ' (differs)'}"
-                    for n, v in sorted(res.verdicts.items()) if n in items
+                    for n, v in sorted(res.verdicts.items())
+                    if n in items
                 )
                 trace.add("R_plan", "SpatialVerify", sv_backend, res.evidence, numbers, verdict)
         return temporal, spatial
@@ -590,7 +674,12 @@ class Pipeline:
     # -- G_code and R_code --------------------------------------------------------------------
 
     def _code(
-        self, scene: Scene, steps: list[PlanStep], budget: CallBudget, trace: Trace, plan_doc: PlanDocument
+        self,
+        scene: Scene,
+        steps: list[PlanStep],
+        budget: CallBudget,
+        trace: Trace,
+        plan_doc: PlanDocument,
     ) -> list[str]:
         cfg = self.config
         if not steps:
@@ -604,22 +693,43 @@ class Pipeline:
         gen = self.role("GenerateCode", gen_backend).generate(scene, steps)
         budget.spend(gen.evidence)
         blocks = [gen.blocks.get(n, "") for n in numbers]
-        trace.add("G_code", "GenerateCode", gen_backend, gen.evidence, numbers, f"{len(gen.blocks)} block(s)")
+        trace.add(
+            "G_code",
+            "GenerateCode",
+            gen_backend,
+            gen.evidence,
+            numbers,
+            f"{len(gen.blocks)} block(s)",
+        )
 
         conformance = cfg.code_verify == "static" or not cfg.preset.code_reflection
         expected = [s.atomic() for s in steps]
         report = check_blocks(blocks, scene.objects, expected if conformance else None)
         issues = {b.index + 1: [str(i) for i in b.issues] for b in report.blocks if b.issues}
-        trace.add("R_code", "CodeVerify", "static", Evidence(summary=report.summary(),
-                  data={"issues": {str(k): v for k, v in issues.items()}}), numbers,
-                  "ok" if report.ok else f"{len(issues)} failing block(s)")
+        trace.add(
+            "R_code",
+            "CodeVerify",
+            "static",
+            Evidence(
+                summary=report.summary(), data={"issues": {str(k): v for k, v in issues.items()}}
+            ),
+            numbers,
+            "ok" if report.ok else f"{len(issues)} failing block(s)",
+        )
 
         if not cfg.preset.code_reflection:
             for b in report.blocks:
                 if any(i.kind is IssueKind.OBJECT for i in b.issues):
                     blocks[b.index] = ""
-                    trace.add("R_code", "CodeVerify", "static", Evidence(summary="blanked: names an object outside the list"),
-                              [b.index + 1], "blanked", [f"block {b.index + 1}: blanked (unknown object)"])
+                    trace.add(
+                        "R_code",
+                        "CodeVerify",
+                        "static",
+                        Evidence(summary="blanked: names an object outside the list"),
+                        [b.index + 1],
+                        "blanked",
+                        [f"block {b.index + 1}: blanked (unknown object)"],
+                    )
             plan_doc.code_issues = report.summary().split("; ") if not report.ok else []
             return blocks
 
@@ -632,9 +742,17 @@ class Pipeline:
                 budget.spend(res.evidence)
                 wrong = [n for n, j in res.verdicts.items() if j.ok is False]
                 for n in wrong:
-                    failing[n] = [f"block {n}: {res.verdicts[n].reason or 'the reviewer found it wrong'}"]
-                trace.add("R_code", "CodeVerify", cfg.role_backend("CodeVerify"), res.evidence, ok_numbers,
-                          "ok" if not wrong else f"wrong: {wrong}")
+                    failing[n] = [
+                        f"block {n}: {res.verdicts[n].reason or 'the reviewer found it wrong'}"
+                    ]
+                trace.add(
+                    "R_code",
+                    "CodeVerify",
+                    cfg.role_backend("CodeVerify"),
+                    res.evidence,
+                    ok_numbers,
+                    "ok" if not wrong else f"wrong: {wrong}",
+                )
             elif ok_numbers:
                 budget.skipped.append("CodeVerify")
         if failing:
@@ -655,7 +773,9 @@ class Pipeline:
     ) -> list[str]:
         cfg = self.config
         blocks = list(blocks)
-        fixes = [CodeFix(n, steps[n - 1], blocks[n - 1], tuple(failing[n])) for n in sorted(failing)]
+        fixes = [
+            CodeFix(n, steps[n - 1], blocks[n - 1], tuple(failing[n])) for n in sorted(failing)
+        ]
         backend = cfg.role_backend("CorrectCode")
         if self._paid("CorrectCode", backend) and not budget.allows():
             budget.skipped.append("CorrectCode")
@@ -672,16 +792,31 @@ class Pipeline:
         for f in fixes:
             if f.number in res.blocks and f.number not in still and res.blocks[f.number] != f.block:
                 changed.append(f"block {f.number}: corrected ({'; '.join(f.errors)[:200]})")
-        trace.add("R_code", "CorrectCode", backend, res.evidence, [f.number for f in fixes],
-                  "fixed" if not still else f"still failing: {sorted(still)}", changed)
+        trace.add(
+            "R_code",
+            "CorrectCode",
+            backend,
+            res.evidence,
+            [f.number for f in fixes],
+            "fixed" if not still else f"still failing: {sorted(still)}",
+            changed,
+        )
         blocks = [candidate[i] if (i + 1) not in still else blocks[i] for i in range(len(blocks))]
         if still:
             compiled = compile_steps([steps[n - 1].atomic() for n in sorted(still)])
             for n, code in zip(sorted(still), compiled, strict=True):
                 blocks[n - 1] = code
-            trace.add("R_code", "CorrectCode", "compiler",
-                      Evidence(summary="the correction did not pass the static check; compiled from the plan"),
-                      sorted(still), "recompiled", [f"block {n}: recompiled from the plan" for n in sorted(still)])
+            trace.add(
+                "R_code",
+                "CorrectCode",
+                "compiler",
+                Evidence(
+                    summary="the correction did not pass the static check; compiled from the plan"
+                ),
+                sorted(still),
+                "recompiled",
+                [f"block {n}: recompiled from the plan" for n in sorted(still)],
+            )
         return blocks
 
     def _paid(self, role: str, backend: str | None = None) -> bool:
@@ -695,7 +830,7 @@ class Pipeline:
 def _check_objects(objects: Sequence[str]) -> tuple[str, ...]:
     names = [str(o).strip() for o in objects if str(o).strip()]
     if not names:
-        raise ConfigError("the object list is empty (give --objects \"a,b,c\" or --task SAMPLE.json)")
+        raise ConfigError('the object list is empty (give --objects "a,b,c" or --task SAMPLE.json)')
     seen: dict[str, str] = {}
     for n in names:
         key = canonical_name(n)
@@ -725,8 +860,12 @@ def _spatially_consistent(step: PlanStep, sv: SpatialVerdict) -> bool:
 def _spatial_reason(step: PlanStep, sv: SpatialVerdict) -> str:
     acts = step.atomic()
     if sv.relation is None:
-        return "spatial check: no relation observed" + (f" ({'; '.join(sv.problems)})" if sv.problems else "")
-    said = f"the {sv.subject or acts[0].obj} is {sv.relation.prose} the {sv.reference or acts[-1].obj}"
+        return "spatial check: no relation observed" + (
+            f" ({'; '.join(sv.problems)})" if sv.problems else ""
+        )
+    said = (
+        f"the {sv.subject or acts[0].obj} is {sv.relation.prose} the {sv.reference or acts[-1].obj}"
+    )
     return f"spatial check: {said}, the plan says {acts[-1].rel.prose if acts[-1].rel else '?'} the {acts[-1].obj}"
 
 
@@ -746,11 +885,17 @@ def _apply_correction(
         subject = sv.subject or acts[0].obj
         reference = sv.reference or acts[-1].obj
         if subject == acts[0].obj and reference is not None and reference != subject:
-            fixed = PlanStep.pick_place(str(acts[0].obj), reference, sv.relation, step.frames, step.explanation)
-            return fixed, CorrectionRecord(by="SpatialVerify", note=note + "; used the observed relation")
+            fixed = PlanStep.pick_place(
+                str(acts[0].obj), reference, sv.relation, step.frames, step.explanation
+            )
+            return fixed, CorrectionRecord(
+                by="SpatialVerify", note=note + "; used the observed relation"
+            )
     tv = flag.temporal
     if tv is not None and tv.observed is not None:
-        obs = tv.observed.model_copy(update={"frames": step.frames if step is not None else tv.observed.frames})
+        obs = tv.observed.model_copy(
+            update={"frames": step.frames if step is not None else tv.observed.frames}
+        )
         return obs, CorrectionRecord(by="TemporalVerify", note=note + "; used the observed action")
     if step is None:
         return None, CorrectionRecord(by="none", note=note + "; the rejected step is dropped")

@@ -35,13 +35,16 @@ class Prompt:
 @cache
 def _read(name: str) -> str:
     try:
-        return resources.files("longvil.agent").joinpath("prompts", name).read_text(encoding="utf-8")
+        return (
+            resources.files("longvil.agent").joinpath("prompts", name).read_text(encoding="utf-8")
+        )
     except (FileNotFoundError, OSError) as exc:
         raise ConfigError(f"prompt file {name} is missing from the package ({exc})") from None
 
 
 def _sections(text: str, name: str) -> tuple[str, str]:
-    system, user = [], []
+    system: list[str] = []
+    user: list[str] = []
     current: list[str] | None = None
     for line in text.splitlines():
         head = line.strip().lower()

@@ -39,7 +39,7 @@ import json
 import logging
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -401,17 +401,19 @@ class Registry:
     def create(self, backend: str, role: str, ctx: BackendContext) -> Any:
         self._load(backend)
         if backend not in self._factories:
-            raise ConfigError(
-                f"unknown backend {backend!r} (valid: {', '.join(self.backends())})"
-            )
+            raise ConfigError(f"unknown backend {backend!r} (valid: {', '.join(self.backends())})")
         factory = self._factories[backend].get(role)
         if factory is None:
             offers = ", ".join(self.roles_of(backend))
-            raise ConfigError(f"backend {backend!r} does not provide {role} (it provides: {offers})")
+            raise ConfigError(
+                f"backend {backend!r} does not provide {role} (it provides: {offers})"
+            )
         impl = factory(ctx)
         proto = ROLE_PROTOCOLS[role]
         if not isinstance(impl, proto):
-            raise ConfigError(f"backend {backend!r}: its {role} does not implement the {role} interface")
+            raise ConfigError(
+                f"backend {backend!r}: its {role} does not implement the {role} interface"
+            )
         return impl
 
 
@@ -445,10 +447,14 @@ class StaticCodeVerify:
     strict-world simulation, conformance to the plan step)."""
 
     def verify(self, scene: Scene, items: Sequence[CodeItem]) -> CodeVerifyResult:
-        report = check_blocks([i.block for i in items], scene.objects, [i.step.atomic() for i in items])
+        report = check_blocks(
+            [i.block for i in items], scene.objects, [i.step.atomic() for i in items]
+        )
         verdicts = {}
         for it, bc in zip(items, report.blocks, strict=False):
-            verdicts[it.number] = CodeJudgement(it.number, bc.ok, "; ".join(i.message for i in bc.issues))
+            verdicts[it.number] = CodeJudgement(
+                it.number, bc.ok, "; ".join(i.message for i in bc.issues)
+            )
         return CodeVerifyResult(verdicts, Evidence(summary=report.summary()))
 
 
@@ -472,7 +478,11 @@ def _schema_action() -> dict[str, Any]:
 
 
 def _schema_list(key: str, item: dict[str, Any]) -> dict[str, Any]:
-    return {"type": "object", "properties": {key: {"type": "array", "items": item}}, "required": [key]}
+    return {
+        "type": "object",
+        "properties": {key: {"type": "array", "items": item}},
+        "required": [key],
+    }
 
 
 SCHEMAS: dict[str, dict[str, Any]] = {
@@ -506,23 +516,39 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         },
     ),
     "CorrectPlan": _schema_list(
-        "steps", {**_schema_action(), "properties": {"step": {"type": "integer"}, **_schema_action()["properties"]}}
+        "steps",
+        {
+            **_schema_action(),
+            "properties": {"step": {"type": "integer"}, **_schema_action()["properties"]},
+        },
     ),
     "GenerateCode": _schema_list(
         "blocks",
-        {"type": "object", "properties": {"block": {"type": "integer"}, "code": {"type": "string"}}, "required": ["block", "code"]},
+        {
+            "type": "object",
+            "properties": {"block": {"type": "integer"}, "code": {"type": "string"}},
+            "required": ["block", "code"],
+        },
     ),
     "CodeVerify": _schema_list(
         "verdicts",
         {
             "type": "object",
-            "properties": {"block": {"type": "integer"}, "correct": {"type": "boolean"}, "reason": {"type": "string"}},
+            "properties": {
+                "block": {"type": "integer"},
+                "correct": {"type": "boolean"},
+                "reason": {"type": "string"},
+            },
             "required": ["block", "correct"],
         },
     ),
     "CorrectCode": _schema_list(
         "blocks",
-        {"type": "object", "properties": {"block": {"type": "integer"}, "code": {"type": "string"}}, "required": ["block", "code"]},
+        {
+            "type": "object",
+            "properties": {"block": {"type": "integer"}, "code": {"type": "string"}},
+            "required": ["block", "code"],
+        },
     ),
 }
 
@@ -542,11 +568,20 @@ class _VLMRole:
         out = []
         for f in frames:
             rgb = scene.frames.read(int(f))
-            out.append(ImagePart.from_array(rgb, self.config.max_side, f"Frame {int(f)}", self.config.jpeg_quality))
+            out.append(
+                ImagePart.from_array(
+                    rgb, self.config.max_side, f"Frame {int(f)}", self.config.jpeg_quality
+                )
+            )
         return out
 
     def _call(
-        self, scene: Scene, user: str, images: Sequence[ImagePart], steps: Sequence[int] = (), **fields: Any
+        self,
+        scene: Scene,
+        user: str,
+        images: Sequence[ImagePart],
+        steps: Sequence[int] = (),
+        **fields: Any,
     ) -> tuple[VLMReply, CallInfo]:
         prompt = render(self.role, scene.objects, **fields)
         parts: list[Part] = [TextPart(prompt.user)]
@@ -574,7 +609,9 @@ class VLMGetPlan(_VLMRole):
         reply, call = self._call(scene, "", self._images(scene, frames))
         steps = parse.parse_plan(reply.text, reply.json, scene.objects, self.role)
         rejected = [s for s in steps if not s.ok]
-        summary = f"{len(steps)} step(s) proposed" + (f", {len(rejected)} rejected" if rejected else "")
+        summary = f"{len(steps)} step(s) proposed" + (
+            f", {len(rejected)} rejected" if rejected else ""
+        )
         return PlanProposal(
             steps,
             Evidence(
@@ -607,14 +644,20 @@ class VLMTemporalVerify(_VLMRole):
             p = parsed.get(it.number)
             if p is None:
                 verdicts[it.number] = TemporalVerdict(
-                    it.number, Label.UNCLEAR, "the reply says nothing about this step",
+                    it.number,
+                    Label.UNCLEAR,
+                    "the reply says nothing about this step",
                     problems=("no verdict for this step in the reply",),
                 )
                 continue
             observed = p.observed.step if p.observed is not None and p.observed.ok else None
-            verdicts[it.number] = TemporalVerdict(it.number, p.label, p.explanation, p.relation, observed, p.problems)
+            verdicts[it.number] = TemporalVerdict(
+                it.number, p.label, p.explanation, p.relation, observed, p.problems
+            )
         summary = ", ".join(f"step {n}: {v.label.value}" for n, v in sorted(verdicts.items()))
-        return TemporalResult(verdicts, Evidence(summary=summary, data={"frames": frames}, calls=[call]))
+        return TemporalResult(
+            verdicts, Evidence(summary=summary, data={"frames": frames}, calls=[call])
+        )
 
 
 def _is_list_reply(data: Any, key: str) -> bool:
@@ -631,12 +674,16 @@ class VLMSpatialVerify(_VLMRole):
             for it in items
         )
         numbers = [it.number for it in items]
-        reply, call = self._call(scene, "", self._images(scene, frames), numbers, questions=questions)
+        reply, call = self._call(
+            scene, "", self._images(scene, frames), numbers, questions=questions
+        )
         pairs = {it.number: (it.obj, it.reference) for it in items}
         if len(items) == 1 and not _is_list_reply(reply.json, "relations"):
             parsed = {numbers[0]: parse.parse_spatial(reply.text, reply.json, scene.objects)}
         else:
-            parsed = parse.parse_spatial_batch(reply.text, reply.json, scene.objects, numbers, pairs)
+            parsed = parse.parse_spatial_batch(
+                reply.text, reply.json, scene.objects, numbers, pairs
+            )
         verdicts: dict[int, SpatialVerdict] = {}
         for it in items:
             p = parsed.get(it.number)
@@ -646,12 +693,19 @@ class VLMSpatialVerify(_VLMRole):
                 )
                 continue
             subject = p.subject or (it.obj if p.relation is not None and not p.problems else None)
-            reference = p.reference or (it.reference if p.relation is not None and not p.problems else None)
-            verdicts[it.number] = SpatialVerdict(it.number, p.relation, subject, reference, p.sentence, p.problems)
+            reference = p.reference or (
+                it.reference if p.relation is not None and not p.problems else None
+            )
+            verdicts[it.number] = SpatialVerdict(
+                it.number, p.relation, subject, reference, p.sentence, p.problems
+            )
         summary = ", ".join(
-            f"step {n}: {v.relation.value if v.relation else '?'}" for n, v in sorted(verdicts.items())
+            f"step {n}: {v.relation.value if v.relation else '?'}"
+            for n, v in sorted(verdicts.items())
         )
-        return SpatialResult(verdicts, Evidence(summary=summary, data={"frames": frames}, calls=[call]))
+        return SpatialResult(
+            verdicts, Evidence(summary=summary, data={"frames": frames}, calls=[call])
+        )
 
 
 class VLMCorrectPlan(_VLMRole):
@@ -674,14 +728,20 @@ class VLMCorrectPlan(_VLMRole):
             flags="\n\n".join(f.describe() for f in flags),
         )
         corrections = _parse_corrections(reply.text, reply.json, scene.objects, numbers, len(plan))
-        summary = f"corrections for step(s) {', '.join(str(n) for n in sorted(corrections)) or 'none'}"
-        return PlanCorrection(corrections, Evidence(summary=summary, data={"frames": frames}, calls=[call]))
+        summary = (
+            f"corrections for step(s) {', '.join(str(n) for n in sorted(corrections)) or 'none'}"
+        )
+        return PlanCorrection(
+            corrections, Evidence(summary=summary, data={"frames": frames}, calls=[call])
+        )
 
 
 def _parse_corrections(
     text: str, data: Any, objects: Sequence[str], numbers: Sequence[int], plan_len: int
 ) -> dict[int, ParsedStep]:
-    items = data.get("steps") if isinstance(data, Mapping) else data if isinstance(data, list) else None
+    items = (
+        data.get("steps") if isinstance(data, Mapping) else data if isinstance(data, list) else None
+    )
     if isinstance(items, list):
         out: dict[int, ParsedStep] = {}
         numbered = all(isinstance(it, Mapping) and isinstance(it.get("step"), int) for it in items)
@@ -692,12 +752,17 @@ def _parse_corrections(
                     out[n] = parse.parse_action_item(it, objects)
             return out
         if len(items) == len(numbers):
-            return {n: parse.parse_action_item(it, objects) for n, it in zip(numbers, items, strict=True)}
+            return {
+                n: parse.parse_action_item(it, objects)
+                for n, it in zip(numbers, items, strict=True)
+            }
         if len(items) == plan_len:
             return {n: parse.parse_action_item(items[n - 1], objects) for n in numbers}
         return {}
     sentences = parse.find_action_sentences(text)
-    steps = [p for p in (parse.parse_action_sentence(s, objects) for s in sentences) if p is not None]
+    steps = [
+        p for p in (parse.parse_action_sentence(s, objects) for s in sentences) if p is not None
+    ]
     if len(steps) == len(numbers):
         return dict(zip(numbers, steps, strict=True))
     if len(steps) == plan_len:
@@ -709,7 +774,9 @@ def _actions_text(steps: Sequence[tuple[int, PlanStep]]) -> str:
     return "\n".join(f"{n}. {s.description}" for n, s in steps)
 
 
-def _blocks_from_reply(text: str, data: Any, numbers: Sequence[int], steps: Sequence[PlanStep]) -> dict[int, str]:
+def _blocks_from_reply(
+    text: str, data: Any, numbers: Sequence[int], steps: Sequence[PlanStep]
+) -> dict[int, str]:
     """Map a code reply to step numbers: numbered JSON, else blocks in order, else one program
     cut into blocks at each place()/open()/close()."""
     numbered = parse.numbered_code_blocks(text, data)
@@ -732,7 +799,10 @@ class VLMGenerateCode(_VLMRole):
         numbers = [n for n, _ in numbered]
         reply, call = self._call(scene, "", [], numbers, actions=_actions_text(numbered))
         blocks = _blocks_from_reply(reply.text, reply.json, numbers, steps)
-        return CodeResult(blocks, Evidence(summary=f"{len(blocks)} block(s) for {len(steps)} step(s)", calls=[call]))
+        return CodeResult(
+            blocks,
+            Evidence(summary=f"{len(blocks)} block(s) for {len(steps)} step(s)", calls=[call]),
+        )
 
 
 class VLMCodeVerify(_VLMRole):
@@ -740,7 +810,8 @@ class VLMCodeVerify(_VLMRole):
 
     def verify(self, scene: Scene, items: Sequence[CodeItem]) -> CodeVerifyResult:
         pairs = "\n\n".join(
-            f"Block {it.number} — action: {it.step.description}\n<begin_code>\n{it.block}\n<end_code>" for it in items
+            f"Block {it.number} — action: {it.step.description}\n<begin_code>\n{it.block}\n<end_code>"
+            for it in items
         )
         reply, call = self._call(scene, "", [], [it.number for it in items], pairs=pairs)
         data = reply.json
@@ -756,7 +827,8 @@ class VLMCodeVerify(_VLMRole):
             for it, v in zip(items, verdicts, strict=True)
         }
         summary = ", ".join(
-            f"block {n}: {'ok' if j.ok else 'wrong' if j.ok is False else '?'}" for n, j in sorted(out.items())
+            f"block {n}: {'ok' if j.ok else 'wrong' if j.ok is False else '?'}"
+            for n, j in sorted(out.items())
         )
         return CodeVerifyResult(out, Evidence(summary=summary, calls=[call]))
 
@@ -767,13 +839,16 @@ class VLMCorrectCode(_VLMRole):
     def correct(self, scene: Scene, fixes: Sequence[CodeFix]) -> CodeResult:
         items = "\n\n".join(
             f"Block {f.number} — action: {f.step.description}\n"
-            f"<begin_code>\n{f.block}\n<end_code>\nErrors:\n" + "\n".join(f"- {e}" for e in f.errors)
+            f"<begin_code>\n{f.block}\n<end_code>\nErrors:\n"
+            + "\n".join(f"- {e}" for e in f.errors)
             for f in fixes
         )
         numbers = [f.number for f in fixes]
         reply, call = self._call(scene, "", [], numbers, items=items)
         blocks = _blocks_from_reply(reply.text, reply.json, numbers, [f.step for f in fixes])
-        return CodeResult(blocks, Evidence(summary=f"{len(blocks)} corrected block(s)", calls=[call]))
+        return CodeResult(
+            blocks, Evidence(summary=f"{len(blocks)} corrected block(s)", calls=[call])
+        )
 
 
 VLM_ROLE_CLASSES: dict[str, type[_VLMRole]] = {
@@ -800,7 +875,8 @@ def register_vlm_backend(name: str, registry: Registry | None = None) -> None:
 for _name in ("openai", "replay", "scripted"):
     register_vlm_backend(_name)
 REGISTRY.register_backend(
-    "compiler", {"GenerateCode": lambda ctx: CompilerCode(), "CorrectCode": lambda ctx: CompilerCode()}
+    "compiler",
+    {"GenerateCode": lambda ctx: CompilerCode(), "CorrectCode": lambda ctx: CompilerCode()},
 )
 REGISTRY.register_backend("static", {"CodeVerify": lambda ctx: StaticCodeVerify()})
 
@@ -847,7 +923,9 @@ def _scripted_from_file(path: Path, model: str | None) -> VLM:
     except (OSError, ValueError) as exc:
         raise ConfigError(f"{path}: cannot read the script ({exc})") from None
     if isinstance(data, dict) and all(isinstance(v, list) for v in data.values()):
-        return ScriptedVLM({str(k): [str(x) for x in v] for k, v in data.items()}, model=model or "scripted")
+        return ScriptedVLM(
+            {str(k): [str(x) for x in v] for k, v in data.items()}, model=model or "scripted"
+        )
     if isinstance(data, list):
         return ScriptedVLM([str(x) for x in data], model=model or "scripted")
     raise ConfigError(f"{path}: a script is a list of replies or an object of role → replies")

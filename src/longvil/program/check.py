@@ -163,10 +163,13 @@ def check_blocks(
         program, parse_error = parse_prefix(bc.text)
         acts, interp_error = interpret_prefix(program)
         error = parse_error if parse_error is not None else interp_error
-        if interp_error is not None and parse_error is not None:
-            # the interpreter stops earlier than the parser: report the earlier one
-            if (interp_error.line or 0) < (parse_error.line or 10**9):
-                error = interp_error
+        # when the interpreter stops before the parser's error, report the earlier one
+        if (
+            interp_error is not None
+            and parse_error is not None
+            and (interp_error.line or 0) < (parse_error.line or 10**9)
+        ):
+            error = interp_error
         if error is not None:
             bc.issues.append(CheckIssue(i, _issue_kind(error.reason), error.reason, error.line))
         bc.issues.extend(_check_names(i, bc.text, object_list))
@@ -197,13 +200,19 @@ def check_blocks(
         if len(blocks) > len(expected):
             for bc in checks[len(expected) :]:
                 bc.issues.append(
-                    CheckIssue(bc.index, IssueKind.CONFORMANCE, f"the plan has {len(expected)} steps; this block has no step")
+                    CheckIssue(
+                        bc.index,
+                        IssueKind.CONFORMANCE,
+                        f"the plan has {len(expected)} steps; this block has no step",
+                    )
                 )
 
     # Simulate the blocks that are well-formed, in order.
     runnable = [(bc, acts) for bc, acts in zip(checks, located, strict=True) if bc.ok]
     all_actions = [la.action for _, acts in runnable for la in acts]
-    start_open = drawer_open if drawer_open is not None else infer_drawer_open(all_actions, object_list)
+    start_open = (
+        drawer_open if drawer_open is not None else infer_drawer_open(all_actions, object_list)
+    )
     world = StrictWorld(object_list, {}, drawer_open=start_open)
     k = 0
     for bc, acts in runnable:
@@ -219,6 +228,10 @@ def check_blocks(
     if world.held is not None and runnable and all(bc.ok for bc, _ in runnable):
         last = runnable[-1][0]
         last.issues.append(
-            CheckIssue(last.index, IssueKind.ORDER, f"the program ends still holding {world.held!r} (pick without place)")
+            CheckIssue(
+                last.index,
+                IssueKind.ORDER,
+                f"the program ends still holding {world.held!r} (pick without place)",
+            )
         )
     return CheckReport(checks, start_open)

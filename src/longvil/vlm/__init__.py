@@ -11,4 +11,13 @@ from longvil.vlm.base import (
     extract_json,
 )
 
-__all__ = ["VLM", "ImagePart", "Message", "TextPart", "Usage", "VLMReply", "VLMRequest", "extract_json"]
+__all__ = [
+    "VLM",
+    "ImagePart",
+    "Message",
+    "TextPart",
+    "Usage",
+    "VLMReply",
+    "VLMRequest",
+    "extract_json",
+]

@@ -65,7 +65,12 @@ class ImagePart:
         return f"data:{self.media_type};base64,{base64.b64encode(self.data).decode('ascii')}"
 
     def canonical(self) -> dict[str, Any]:
-        return {"type": "image", "sha256": self.sha256, "media_type": self.media_type, "label": self.label}
+        return {
+            "type": "image",
+            "sha256": self.sha256,
+            "media_type": self.media_type,
+            "label": self.label,
+        }
 
     @staticmethod
     def from_array(
@@ -80,7 +85,9 @@ class ImagePart:
         if arr.ndim == 2:
             arr = np.stack([arr] * 3, axis=-1)
         if arr.ndim != 3 or arr.shape[2] not in (3, 4) or arr.dtype != np.uint8:
-            raise ConfigError(f"an image must be an RGB uint8 HxWx3 array, got {arr.dtype} {arr.shape}")
+            raise ConfigError(
+                f"an image must be an RGB uint8 HxWx3 array, got {arr.dtype} {arr.shape}"
+            )
         arr = arr[:, :, :3]
         h, w = arr.shape[:2]
         scale = min(1.0, max_side / max(h, w)) if max_side > 0 else 1.0
@@ -91,7 +98,9 @@ class ImagePart:
         ok, buf = cv2.imencode(".jpg", bgr, [int(cv2.IMWRITE_JPEG_QUALITY), int(quality)])
         if not ok:  # pragma: no cover - OpenCV only fails on absurd input
             raise ConfigError("could not encode an image as JPEG")
-        return ImagePart(bytes(buf.tobytes()), "image/jpeg", label, int(bgr.shape[1]), int(bgr.shape[0]))
+        return ImagePart(
+            bytes(buf.tobytes()), "image/jpeg", label, int(bgr.shape[1]), int(bgr.shape[0])
+        )
 
     @staticmethod
     def from_file(
@@ -196,7 +205,8 @@ class Usage:
 
     def __add__(self, other: Usage) -> Usage:
         return Usage(
-            self.prompt_tokens + other.prompt_tokens, self.completion_tokens + other.completion_tokens
+            self.prompt_tokens + other.prompt_tokens,
+            self.completion_tokens + other.completion_tokens,
         )
 
 

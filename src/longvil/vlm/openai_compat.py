@@ -55,7 +55,8 @@ class Price:
 
     def cost(self, usage: Usage) -> float:
         return (
-            usage.prompt_tokens * self.input_per_mtok + usage.completion_tokens * self.output_per_mtok
+            usage.prompt_tokens * self.input_per_mtok
+            + usage.completion_tokens * self.output_per_mtok
         ) / 1e6
 
     @staticmethod
@@ -64,7 +65,9 @@ class Price:
         try:
             a, b = (float(t) for t in text.split(","))
         except ValueError:
-            raise ConfigError(f"price must look like IN,OUT (USD per million tokens), not {text!r}") from None
+            raise ConfigError(
+                f"price must look like IN,OUT (USD per million tokens), not {text!r}"
+            ) from None
         if a < 0 or b < 0:
             raise ConfigError(f"price must not be negative: {text!r}")
         return Price(a, b)
@@ -103,7 +106,9 @@ PRESETS: dict[str, Preset] = {
 }  # fmt: skip
 
 #: What ``--base-url`` without ``--preset`` means: any server, key from ``$OPENAI_API_KEY``.
-CUSTOM = Preset("custom", "", "gpt-4o", "OPENAI_API_KEY", True, "schema", Price(0.0, 0.0), "any server")
+CUSTOM = Preset(
+    "custom", "", "gpt-4o", "OPENAI_API_KEY", True, "schema", Price(0.0, 0.0), "any server"
+)
 
 
 def get_preset(name: str | None) -> Preset:
@@ -202,7 +207,9 @@ class OpenAICompatVLM:
         try:
             import openai
         except ImportError:  # pragma: no cover - part of the [vlm] extra
-            raise ConfigError("the openai backend needs the SDK: pip install 'longvil[vlm]'") from None
+            raise ConfigError(
+                "the openai backend needs the SDK: pip install 'longvil[vlm]'"
+            ) from None
         base = get_preset(preset) if (preset is not None or base_url is None) else CUSTOM
         if base_url is not None:
             base = replace(base, base_url=base_url)

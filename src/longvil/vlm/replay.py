@@ -19,7 +19,15 @@ from longvil.vlm.base import Usage, VLMReply, VLMRequest, extract_json
 
 
 class ReplayEntry:
-    __slots__ = ("completion_tokens", "endpoint", "model", "prompt_tokens", "request_hash", "role", "text")
+    __slots__ = (
+        "completion_tokens",
+        "endpoint",
+        "model",
+        "prompt_tokens",
+        "request_hash",
+        "role",
+        "text",
+    )
 
     def __init__(self, data: Mapping[str, Any]) -> None:
         self.role = str(data["role"])
@@ -36,7 +44,9 @@ def load_transcript(path: str | Path) -> list[ReplayEntry]:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the replay transcript ({exc.strerror or exc})") from None
+        raise ConfigError(
+            f"{path}: cannot read the replay transcript ({exc.strerror or exc})"
+        ) from None
     data: Any
     try:
         data = json.loads(text)
@@ -63,7 +73,9 @@ def load_transcript(path: str | Path) -> list[ReplayEntry]:
 
 
 class ReplayVLM:
-    def __init__(self, source: str | Path | Iterable[ReplayEntry], model: str | None = None) -> None:
+    def __init__(
+        self, source: str | Path | Iterable[ReplayEntry], model: str | None = None
+    ) -> None:
         if isinstance(source, (str, Path)):
             self._where = str(source)
             entries = load_transcript(source)

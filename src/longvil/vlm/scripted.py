@@ -10,17 +10,14 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Union
 
 from longvil.errors import BackendError
 from longvil.vlm.base import Usage, VLMReply, VLMRequest, extract_json
 
-ScriptItem = Union[str, VLMReply, BaseException]
-Script = Union[
-    Callable[[VLMRequest], ScriptItem],
-    Sequence[ScriptItem],
-    Mapping[str, Sequence[ScriptItem]],
-]
+ScriptItem = str | VLMReply | BaseException
+Script = (
+    Callable[[VLMRequest], ScriptItem] | Sequence[ScriptItem] | Mapping[str, Sequence[ScriptItem]]
+)
 
 
 class ScriptedVLM:

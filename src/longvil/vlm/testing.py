@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from typing import Any, Union
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class Slow:
     then: str = ""
 
 
-Item = Union[str, Fault, Slow]
+Item = str | Fault | Slow
 
 
 @dataclass
@@ -95,7 +95,9 @@ Responder = Callable[[RecordedRequest], Item]
 class RoleScript:
     """Replies per role (or ``role#step``), in order.  Exhaustion answers HTTP 500 naming it."""
 
-    def __init__(self, script: Mapping[str, Sequence[Item]], fallback: Responder | None = None) -> None:
+    def __init__(
+        self, script: Mapping[str, Sequence[Item]], fallback: Responder | None = None
+    ) -> None:
         self._queues = {k: list(v) for k, v in script.items()}
         self._fallback = fallback
         self._lock = threading.Lock()
@@ -135,7 +137,9 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_GET(self) -> None:
         if self.path.rstrip("/").endswith("/models"):
-            self._send(200, {"object": "list", "data": [{"id": self.server.model, "object": "model"}]})
+            self._send(
+                200, {"object": "list", "data": [{"id": self.server.model, "object": "model"}]}
+            )
         else:
             self._send(404, {"error": {"message": f"no route {self.path}"}})
 
