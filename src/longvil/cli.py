@@ -60,9 +60,13 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
         metavar="PRED",
         help="prediction folder; repeat for several methods (one table row each)",
     )
-    p.add_argument("--name", action="append", help="row name for each --pred (default: folder name)")
+    p.add_argument(
+        "--name", action="append", help="row name for each --pred (default: folder name)"
+    )
     p.add_argument("--mode", choices=("strict", "official"), default="strict")
-    p.add_argument("--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
     p.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
     p.add_argument("--json", type=Path, metavar="FILE", help="write per-sample scores and summary")
     p.add_argument("--markdown", type=Path, metavar="FILE", help="write the paper-style table")

@@ -371,7 +371,9 @@ def describe_actions(actions: Sequence[Action]) -> str:
     if len(actions) == 2 and actions[0].op is Op.PICK and actions[1].op is Op.PLACE:
         obj, place = actions[0], actions[1]
         assert place.rel is not None
-        return f"A hand picks up the {obj.obj} and then places it {place.rel.prose} the {place.obj}."
+        return (
+            f"A hand picks up the {obj.obj} and then places it {place.rel.prose} the {place.obj}."
+        )
     parts = []
     for a in actions:
         if a.op is Op.PICK:

@@ -287,9 +287,7 @@ def _mean(values: list[float], mode: Mode) -> float | None:
 
 def aggregate(scores: Iterable[SampleScore], mode: Mode) -> dict[str, Any]:
     counted = [s for s in scores if s.counted]
-    out: dict[str, Any] = {
-        k: _mean([float(getattr(s, k)) for s in counted], mode) for k in METRICS
-    }
+    out: dict[str, Any] = {k: _mean([float(getattr(s, k)) for s in counted], mode) for k in METRICS}
     out["n"] = len(counted)
     return out
 

@@ -76,5 +76,7 @@ def counts_line(counts: Mapping[str, int], mode: str) -> str:
     if mode == "official" and (counts.get("undefined_upstream") or counts.get("missing")):
         note = " (undefined_upstream and missing samples are left out of the averages, as upstream does)"
     if counts.get("no_video"):
-        note += "; no_video: samples whose video is absent and that have no prediction are not scored"
+        note += (
+            "; no_video: samples whose video is absent and that have no prediction are not scored"
+        )
     return "samples: " + ", ".join(parts) + note

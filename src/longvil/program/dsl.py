@@ -191,22 +191,27 @@ def parse_prefix(text: str) -> tuple[Program, ProgramError | None]:
 
     A syntax error at line *L* keeps the statements of the lines before *L* that parse.
     """
-    text = _strip_fences(text)
-    try:
-        module = _parse_module(text)
-    except ProgramError as exc:
-        if exc.line is None or exc.line <= 1:
-            return Program(), exc
-        head = "\n".join(text.split("\n")[: exc.line - 1])
-        prefix, _ = parse_prefix(head)
-        return prefix, exc
+    # Python's tokenizer ends lines at \r\n, \r and \n; make our line numbers agree with ast's.
+    text = _strip_fences(text.replace("\r\n", "\n").replace("\r", "\n"))
+    first_error: ProgramError | None = None
+    lines = text.split("\n")
+    while True:
+        try:
+            module = _parse_module("\n".join(lines))
+            break
+        except ProgramError as exc:
+            first_error = first_error or exc
+            keep = min(exc.line or 1, len(lines)) - 1
+            if keep <= 0:
+                return Program(), first_error
+            lines = lines[:keep]
     statements: list[Statement] = []
     for node in module.body:
         try:
             statements.append(_statement(node))
         except ProgramError as exc:
-            return Program(tuple(statements)), exc
-    return Program(tuple(statements)), None
+            return Program(tuple(statements)), exc  # earlier than any syntax error
+    return Program(tuple(statements)), first_error
 
 
 def join_blocks(blocks: Sequence[str]) -> str:
@@ -220,7 +225,7 @@ def join_blocks(blocks: Sequence[str]) -> str:
 
 def string_literal(value: str) -> str:
     """A Python string literal, single-quoted as the published programs are."""
-    if "'" not in value and "\\" not in value and "\n" not in value:
+    if value.isprintable() and "'" not in value and "\\" not in value:
         return f"'{value}'"
     return repr(value)
 

@@ -66,8 +66,16 @@ class WorldState:
                 for name, s in self.supports.items()
             },
             "held": self.held,
-            "drawers": {name: ("open" if is_open else "closed") for name, is_open in self.drawers.items()},
+            "drawers": {
+                name: ("open" if is_open else "closed") for name, is_open in self.drawers.items()
+            },
         }
+
+
+def _same_place(a: Support, b: Support, tol: float) -> bool:
+    if math.isnan(a.x) and math.isnan(b.x):  # positions unknown on both sides
+        return True
+    return math.hypot(a.x - b.x, a.y - b.y) <= tol + 1e-9
 
 
 def state_differences(
@@ -83,11 +91,10 @@ def state_differences(
         a, b = pred.supports.get(name), ref.supports.get(name)
         if a is None or b is None:
             diffs.append(f"{name}: only in {'reference' if a is None else 'prediction'}")
-        elif a.kind != b.kind or a.ref != b.ref:
+        elif (a.kind, a.ref) != (b.kind, b.ref) or (
+            a.kind == "table" and not _same_place(a, b, tol)
+        ):
             diffs.append(f"{name}: {a.describe()} instead of {b.describe()}")
-        elif a.kind == "table" and not math.hypot(a.x - b.x, a.y - b.y) <= tol + 1e-9:
-            if not (math.isnan(a.x) and math.isnan(b.x)):
-                diffs.append(f"{name}: {a.describe()} instead of {b.describe()}")
     for name in sorted(set(pred.drawers) | set(ref.drawers)):
         if pred.drawers.get(name) != ref.drawers.get(name):
             state = "open" if pred.drawers.get(name) else "closed"
@@ -219,7 +226,9 @@ class StrictWorld:
         if held is None:
             raise PreconditionError(f"{what}: the hand holds nothing", index, line)
         if ref == held:
-            raise PreconditionError(f"{what}: cannot place {held!r} relative to itself", index, line)
+            raise PreconditionError(
+                f"{what}: cannot place {held!r} relative to itself", index, line
+            )
         if ref in self.carried_by(held):
             raise PreconditionError(f"{what}: {ref!r} is carried by the held {held!r}", index, line)
         if rel is Relation.INTO:
@@ -230,7 +239,9 @@ class StrictWorld:
         if rel in (Relation.INTO, Relation.TOP):
             drawer = self.shut_in(ref)
             if drawer is not None:
-                raise PreconditionError(f"{what}: {ref!r} is inside the closed {drawer}", index, line)
+                raise PreconditionError(
+                    f"{what}: {ref!r} is inside the closed {drawer}", index, line
+                )
         if rel is Relation.INTO:
             self.supports[held] = Support("in", ref)
         elif rel is Relation.TOP:

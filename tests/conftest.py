@@ -1,0 +1,36 @@
+"""Shared fixtures.  Tests run from the repository root; ``../shared`` is the read-only project share."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+FIXTURES = REPO / "tests" / "fixtures"
+SHARED = REPO.parent / "shared"
+SAMPLE_ID = "level2_6_blockmanipulation_5"
+SAMPLE_DIR = SHARED / "longvilbench_sample" / "level2" / SAMPLE_ID
+SAMPLE_JSON = SAMPLE_DIR / f"{SAMPLE_ID}.json"
+SAMPLE_VIDEO = SAMPLE_DIR / f"{SAMPLE_ID}_clean.mp4"
+RECORDED = SHARED / "longvilbench_sample" / "recorded_gpt4o"
+
+
+def write_json(path: Path, obj: Any) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj, indent=2), encoding="utf-8")
+    return path
+
+
+@pytest.fixture
+def sample_task() -> dict[str, Any]:
+    """The real LongVILBench sample (a copy lives in tests/fixtures for when ../shared is absent)."""
+    path = SAMPLE_JSON if SAMPLE_JSON.is_file() else FIXTURES / f"{SAMPLE_ID}.json"
+    data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    return data
+
+
+def requires_shared_video() -> pytest.MarkDecorator:
+    return pytest.mark.skipif(not SAMPLE_VIDEO.is_file(), reason="../shared sample video absent")
