@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.longvil-installed
 
-.PHONY: setup test test-all check format demo clean
+.PHONY: setup test test-all check format demo clean browser-deps
 
 setup: $(STAMP)
 
@@ -14,10 +14,21 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[all,dev]'
 	@touch $(STAMP)
 
-test: setup
+# Headless Chromium + ChromeDriver for the report tests (Debian packages; skipped where apt is
+# unavailable, and the browser tests then skip with a reason).
+browser-deps:
+	@if [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; then :; \
+	elif command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	  echo "installing chromium + chromium-driver for the browser tests"; \
+	  (apt-get install -y -q chromium chromium-driver >/dev/null 2>&1 || \
+	   (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q chromium chromium-driver >/dev/null 2>&1)) || \
+	  echo "warning: could not install chromium; browser tests will be skipped"; \
+	else echo "note: no chromium and no root apt-get; browser tests will be skipped"; fi
+
+test: setup browser-deps
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: setup
+test-all: setup browser-deps
 	$(PY) -m pytest -q
 
 check: setup

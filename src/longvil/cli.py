@@ -107,9 +107,47 @@ def _run_eval(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# report
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval]
+def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "report",
+        help="HTML report of one or more benchmark runs",
+        description="Paper-style tables, scores against horizon and the worst samples, as one HTML page.",
+    )
+    p.add_argument(
+        "pred", nargs="+", type=Path, metavar="PRED", help="prediction folder(s) of bench run"
+    )
+    p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE.html")
+    p.add_argument("--name", action="append", help="row name for each PRED (default: folder name)")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
+    p.set_defaults(handler=_run_report)
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from longvil.bench.bench_report import write_benchmark_report
+    from longvil.bench.dataset import load_benchmark
+    from longvil.bench.report import text_table
+
+    names: list[str] = args.name or []
+    if len(names) > len(args.pred):
+        raise LongvilError("more --name than PRED folders")
+    preds = [(names[i] if i < len(names) else p.name, p) for i, p in enumerate(args.pred)]
+    samples = load_benchmark(args.data, conditions=args.condition)
+    methods = write_benchmark_report(samples, preds, args.data, args.out)
+    print(text_table([(m.name, m.strict.summary) for m in methods]), end="")
+    print(f"wrote {args.out}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+
+
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval, _add_report]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -50,6 +50,7 @@ class SampleScore:
     FSA: float | None
     status: str
     detail: str = ""
+    horizon: int = 0  # atomic actions in the ground truth
 
     @property
     def counted(self) -> bool:
@@ -66,6 +67,7 @@ class SampleScore:
             "FSA": self.FSA,
             "status": self.status,
             "detail": self.detail,
+            "horizon": self.horizon,
         }
 
 
@@ -229,19 +231,29 @@ def score_sample(
     ref_cache: dict[str, Reference] | None = None,
 ) -> SampleScore:
     task = sample.task
+    cache = ref_cache if ref_cache is not None else {}
+    if task.id not in cache:
+        cache[task.id] = reference_of(task)
+    ref = cache[task.id]
 
     def result(
         ema: float | None, sms: float | None, fsa: float | None, status: str, detail: str
     ) -> SampleScore:
         return SampleScore(
-            task.id, sample.condition, task.level, task.task_class, ema, sms, fsa, status, detail
+            task.id,
+            sample.condition,
+            task.level,
+            task.task_class,
+            ema,
+            sms,
+            fsa,
+            status,
+            detail,
+            len(ref.actions),
         )
 
     if mode == "strict":
-        cache = ref_cache if ref_cache is not None else {}
-        if task.id not in cache:
-            cache[task.id] = reference_of(task)
-        out = score_strict(task, pred_path, cache[task.id])
+        out = score_strict(task, pred_path, ref)
         return result(out.EMA, out.SMS, out.FSA, out.status, out.detail)
     if pred_path is None:
         return result(None, None, None, "missing", f"no {RESULT_FILE}")
