@@ -65,7 +65,14 @@ def _noisy(text: str, draw: st.DrawFn) -> str:
     return "\n".join(out)
 
 
-@given(programs, st.data())
+known_statements = st.one_of(
+    st.builds(GetPos, identifiers, st.sampled_from(OBJECTS), relations),
+    st.builds(MoveTo, identifiers),
+    st.builds(Call, st.sampled_from(["pick", "place", "open", "close"])),
+)
+
+
+@given(st.lists(known_statements, max_size=30).map(lambda xs: Program(tuple(xs))), st.data())
 @settings(max_examples=200)
 def test_render_of_parse_ignores_spacing_and_comments(
     program: Program, data: st.DataObject

@@ -59,7 +59,7 @@ def level_condition_table(methods: Sequence[Method], mode: str) -> str:
             agg = aggregate(subset, ev.mode)
             row += [_fmt(agg[k], digits) for k in METRICS]
             rows.append(row)
-    return H.table(header, rows, left_cols=2)  # type: ignore[arg-type]
+    return H.table(header, rows, left_cols=2)
 
 
 def class_table(methods: Sequence[Method]) -> str:
@@ -75,7 +75,7 @@ def class_table(methods: Sequence[Method]) -> str:
             agg = aggregate([s for s in m.strict.samples if s.task_class == c], "strict")
             row += [_fmt(agg[k]) for k in METRICS]
         rows.append(row)
-    return H.table(header, rows)  # type: ignore[arg-type]
+    return H.table(header, rows)
 
 
 def horizon_plot(methods: Sequence[Method]) -> bytes:

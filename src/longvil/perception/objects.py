@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+import numpy.typing as npt
 
 from longvil.domain import CATALOG, ObjectKind, canonical_name, object_kind
 
@@ -113,9 +114,10 @@ def appearance_from_name(name: str) -> Appearance:
     )
 
 
-def hue_distance(h: np.ndarray | float, h0: float) -> np.ndarray:
+def hue_distance(h: npt.ArrayLike, h0: float) -> npt.NDArray[np.float32]:
     d = np.abs(np.asarray(h, dtype=np.float32) - np.float32(h0))
-    return np.minimum(d, 180.0 - d)
+    out: npt.NDArray[np.float32] = np.minimum(d, np.float32(180.0) - d)
+    return out
 
 
 def learned(app: Appearance, hue: float | None, sat: float, val: float, area: float) -> Appearance:
