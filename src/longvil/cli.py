@@ -60,9 +60,13 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
         metavar="PRED",
         help="prediction folder; repeat for several methods (one table row each)",
     )
-    p.add_argument("--name", action="append", help="row name for each --pred (default: folder name)")
+    p.add_argument(
+        "--name", action="append", help="row name for each --pred (default: folder name)"
+    )
     p.add_argument("--mode", choices=("strict", "official"), default="strict")
-    p.add_argument("--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
     p.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
     p.add_argument("--json", type=Path, metavar="FILE", help="write per-sample scores and summary")
     p.add_argument("--markdown", type=Path, metavar="FILE", help="write the paper-style table")
@@ -99,6 +103,44 @@ def _run_eval(args: argparse.Namespace) -> int:
     if args.markdown:
         atomic_write_text(args.markdown, markdown_table(rows, digits))
         print(f"wrote {args.markdown}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# report
+
+
+def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "report",
+        help="HTML report of one or more benchmark runs",
+        description="Paper-style tables, scores against horizon and the worst samples, as one HTML page.",
+    )
+    p.add_argument(
+        "pred", nargs="+", type=Path, metavar="PRED", help="prediction folder(s) of bench run"
+    )
+    p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE.html")
+    p.add_argument("--name", action="append", help="row name for each PRED (default: folder name)")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
+    p.set_defaults(handler=_run_report)
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from longvil.bench.bench_report import write_benchmark_report
+    from longvil.bench.dataset import load_benchmark
+    from longvil.bench.report import text_table
+
+    names: list[str] = args.name or []
+    if len(names) > len(args.pred):
+        raise LongvilError("more --name than PRED folders")
+    preds = [(names[i] if i < len(names) else p.name, p) for i, p in enumerate(args.pred)]
+    samples = load_benchmark(args.data, conditions=args.condition)
+    methods = write_benchmark_report(samples, preds, args.data, args.out)
+    print(text_table([(m.name, m.strict.summary) for m in methods]), end="")
+    print(f"wrote {args.out}")
     return 0
 
 
@@ -268,7 +310,11 @@ def _run_imitate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------------------------
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval, _add_imitate]
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
+    _add_eval,
+    _add_report,
+    _add_imitate,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
