@@ -765,7 +765,8 @@ def extract_code_blocks(text: str, data: Any = None) -> list[str]:
                 _field(it, "code", "block", "program"), str
             ):
                 out.append(_strip_markers(str(_field(it, "code", "block", "program"))))
-        return out
+        if out:
+            return out
     if isinstance(data, Mapping) and isinstance(_field(data, "code", "program"), str):
         return [_strip_markers(str(_field(data, "code", "program")))]
     segs = _BEGIN_END_RE.findall(text)

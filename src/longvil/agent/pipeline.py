@@ -305,9 +305,8 @@ class Pipeline:
         for role in wanted:
             name = self.config.role_backend(role)
             if not self.registry.has(name):
-                raise ConfigError(
-                    f"unknown backend {name!r} (valid: {', '.join(self.registry.backends())})"
-                )
+                valid = ", ".join(self.registry.providers(role))
+                raise ConfigError(f"unknown backend {name!r} (valid for {role}: {valid})")
             if not self.registry.has(name, role):
                 raise ConfigError(
                     f"backend {name!r} does not provide {role} (it provides: {', '.join(self.registry.roles_of(name))})"
@@ -754,7 +753,24 @@ class Pipeline:
                     "ok" if not wrong else f"wrong: {wrong}",
                 )
             elif ok_numbers:
+                # no room for the model's review and a correction: the exact static
+                # conformance check stands in for it
                 budget.skipped.append("CodeVerify")
+                conformance = True
+                strict = check_blocks(blocks, scene.objects, expected)
+                for b in strict.blocks:
+                    if b.issues and (b.index + 1) not in failing:
+                        failing[b.index + 1] = [str(i) for i in b.issues]
+                trace.add(
+                    "R_code",
+                    "CodeVerify",
+                    "static",
+                    Evidence(
+                        summary="the model's review is skipped (call budget); " + strict.summary()
+                    ),
+                    ok_numbers,
+                    "ok" if strict.ok else f"{len(strict.failing())} failing block(s)",
+                )
         if failing:
             blocks = self._correct_code(scene, steps, blocks, failing, budget, trace, conformance)
         final = check_blocks(blocks, scene.objects, expected if conformance else None)

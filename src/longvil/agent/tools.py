@@ -384,9 +384,20 @@ class Registry:
         except Exception as exc:  # a broken plug-in must not break other backends
             log.warning("backend %s: entry point failed: %s", backend, exc)
 
+    def unregister(self, backend: str) -> None:
+        """Forget a backend (and that its plug-in module was tried)."""
+        with self._lock:
+            self._factories.pop(backend, None)
+            self._loaded.discard(backend)
+
     def backends(self) -> list[str]:
         with self._lock:
             return sorted(self._factories)
+
+    def providers(self, role: str) -> list[str]:
+        """The backends that can answer ``role``."""
+        with self._lock:
+            return sorted(b for b, f in self._factories.items() if role in f)
 
     def roles_of(self, backend: str) -> list[str]:
         self._load(backend)
@@ -401,7 +412,8 @@ class Registry:
     def create(self, backend: str, role: str, ctx: BackendContext) -> Any:
         self._load(backend)
         if backend not in self._factories:
-            raise ConfigError(f"unknown backend {backend!r} (valid: {', '.join(self.backends())})")
+            valid = ", ".join(self.providers(role))
+            raise ConfigError(f"unknown backend {backend!r} (valid for {role}: {valid})")
         factory = self._factories[backend].get(role)
         if factory is None:
             offers = ", ".join(self.roles_of(backend))

@@ -109,13 +109,8 @@ def infer_drawer_open(actions: Sequence[Action], object_list: Sequence[str]) -> 
     return False
 
 
-def _issue_kind(reason: str) -> IssueKind:
-    low = reason.lower()
-    if "unknown relation" in low:
-        return IssueKind.RELATION
-    if "moveto" in low or "pick()" in low or "place()" in low:
-        return IssueKind.ORDER
-    return IssueKind.LANGUAGE
+def _parse_kind(reason: str) -> IssueKind:
+    return IssueKind.RELATION if "unknown relation" in reason.lower() else IssueKind.LANGUAGE
 
 
 def _world_kind(reason: str) -> IssueKind:
@@ -171,7 +166,8 @@ def check_blocks(
         ):
             error = interp_error
         if error is not None:
-            bc.issues.append(CheckIssue(i, _issue_kind(error.reason), error.reason, error.line))
+            kind = IssueKind.ORDER if error is interp_error else _parse_kind(error.reason)
+            bc.issues.append(CheckIssue(i, kind, error.reason, error.line))
         bc.issues.extend(_check_names(i, bc.text, object_list))
         bc.actions = [la.action for la in acts]
         if not bc.text.strip():

@@ -16,6 +16,7 @@ reply (for timeouts).  Every request is recorded with its headers, texts and ima
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -201,6 +202,11 @@ class _Server(ThreadingHTTPServer):
     owner: ChatServer
     model: str
 
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        if isinstance(sys.exc_info()[1], (BrokenPipeError, ConnectionResetError)):
+            return  # the client gave up (a timeout test): nothing to report
+        super().handle_error(request, client_address)
+
 
 class ChatServer:
     """A real HTTP server on ``127.0.0.1:port`` (port 0 picks a free one); a context manager."""
@@ -223,15 +229,18 @@ class ChatServer:
         return f"http://127.0.0.1:{self.port}/v1"
 
     def start(self) -> ChatServer:
-        self._thread = threading.Thread(target=self._httpd.serve_forever, daemon=True)
+        self._thread = threading.Thread(
+            target=self._httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True
+        )
         self._thread.start()
         return self
 
     def stop(self) -> None:
-        self._httpd.shutdown()
-        self._httpd.server_close()
         if self._thread is not None:
+            self._httpd.shutdown()  # only returns once serve_forever has stopped
             self._thread.join(timeout=5)
+            self._thread = None
+        self._httpd.server_close()
 
     def __enter__(self) -> ChatServer:
         return self.start()

@@ -1,0 +1,84 @@
+"""Replay transcripts and scripted models."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from longvil.errors import BackendError, ConfigError
+from longvil.vlm.base import Message, VLMRequest
+from longvil.vlm.replay import ReplayVLM
+from longvil.vlm.scripted import ScriptedVLM
+
+
+def req(role: str, text: str = "q") -> VLMRequest:
+    return VLMRequest((Message.user(text),), role=role)
+
+
+def test_replay_by_role_and_hash(tmp_path: Path) -> None:
+    r1, r2 = req("GetPlan", "a"), req("GetPlan", "b")
+    path = tmp_path / "t.jsonl"
+    path.write_text(
+        "\n".join(
+            json.dumps(e)
+            for e in [
+                {
+                    "role": "GetPlan",
+                    "request_hash": r1.hash("gpt-4o"),
+                    "text": "first",
+                    "model": "gpt-4o",
+                },
+                {
+                    "role": "GetPlan",
+                    "request_hash": r2.hash("gpt-4o"),
+                    "text": "second",
+                    "model": "gpt-4o",
+                },
+                {"role": "SpatialVerify", "request_hash": "*", "text": "any"},
+            ]
+        )
+    )
+    vlm = ReplayVLM(path)
+    assert vlm.complete(r2).text == "second"
+    assert vlm.complete(r1).text == "first"
+    assert vlm.complete(req("SpatialVerify", "whatever")).text == "any"
+    with pytest.raises(BackendError, match="no recorded reply for role TemporalVerify"):
+        vlm.complete(req("TemporalVerify"))
+    with pytest.raises(BackendError, match="role GetPlan"):
+        vlm.complete(req("GetPlan", "never asked"))
+
+
+def test_replay_reads_a_trace(tmp_path: Path) -> None:
+    r = req("CorrectPlan")
+    trace = {"entries": [
+        {"role": "GenerateCode", "backend": "compiler", "reply": None},
+        {"role": "CorrectPlan", "request_hash": r.hash("m"), "reply": "fixed", "model": "m"},
+    ]}  # fmt: skip
+    path = tmp_path / "trace.json"
+    path.write_text(json.dumps(trace))
+    assert ReplayVLM(path).complete(r).text == "fixed"
+
+
+def test_replay_bad_files(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read"):
+        ReplayVLM(tmp_path / "missing.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ConfigError, match="JSON"):
+        ReplayVLM(bad)
+
+
+def test_scripted_forms() -> None:
+    seq = ScriptedVLM(["a", "b"])
+    assert [seq.complete(req("X")).text for _ in range(2)] == ["a", "b"]
+    with pytest.raises(BackendError, match="no reply left for role X"):
+        seq.complete(req("X"))
+    by_role = ScriptedVLM({"A": ["1"], "B": ["2"]})
+    assert by_role.complete(req("B")).text == "2" and by_role.complete(req("A")).text == "1"
+    fn = ScriptedVLM(lambda r: f"echo {r.role}")
+    assert fn.complete(req("Z")).text == "echo Z" and len(fn.requests) == 1
+    boom = ScriptedVLM([BackendError("down")])
+    with pytest.raises(BackendError, match="down"):
+        boom.complete(req("A"))
