@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -42,3 +43,20 @@ def _isolated_cache(
 ) -> None:
     """No test reads or writes the user's ~/.cache/longvil."""
     monkeypatch.setenv("LONGVIL_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+
+
+@pytest.fixture(scope="session")
+def keyframe_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache folder holding the sample video's keyframes, extracted once per session with the
+    default extractor (hand speed; needs :mod:`longvil.video`), its pictures in ``kf_out/``."""
+    pytest.importorskip("longvil.video.keyframes")
+    if not VIDEO.is_file():
+        pytest.skip("../shared sample video absent")
+    from longvil.agent.pipeline import Pipeline
+    from longvil.config import PipelineConfig
+
+    folder = tmp_path_factory.mktemp("keyframe-cache")
+    pipe = Pipeline(PipelineConfig(cache_dir=folder))
+    with open_frames(VIDEO) as reader:
+        pipe.keyframes(VIDEO, reader, out_dir=folder / "kf_out")
+    return folder

@@ -373,3 +373,24 @@ def test_bad_options_fail_clearly(env: Path, tmp_path: Path, capsys: pytest.Capt
     fails([*base[:2], "--task", str(tmp_path / "none.json"), *base[4:]], "cannot read")
     monkeypatch.delenv("OPENAI_API_KEY")
     fails([*base, "--preset", "gpt-4o"], "set the environment variable OPENAI_API_KEY")
+
+
+def test_default_keyframes_from_hand_speed(env: Path, tmp_path: Path, keyframe_cache: Path) -> None:
+    """Without --keyframes the hand-speed keyframes are used (extracted once per session)."""
+    import shutil
+
+    env.mkdir(parents=True, exist_ok=True)
+    shutil.copy(keyframe_cache / "cache.sqlite", env / "cache.sqlite")
+    assert {p.name for p in (keyframe_cache / "kf_out").iterdir()} >= {"keyframes.json", "speed_plot.png", "contact_sheet.png"}
+    out = tmp_path / "out"
+    with ChatServer(lambda r: plan_json(GT) if r.role == "GetPlan" else verifier(r, GT)) as server:
+        argv = args(server, out)
+        i = argv.index("--keyframes")
+        del argv[i : i + 2]
+        assert main(argv) == 0
+        getplan = next(r for r in server.requests if r.role == "GetPlan")
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["keyframes"]["source"] == "hands:auto"
+    assert getplan.frame_labels == plan["keyframes_used"] == plan["keyframes"]["final"]
+    assert len(getplan.image_urls) == len(plan["keyframes_used"]) >= 4
+    assert result_actions(out) == GT_ACTIONS

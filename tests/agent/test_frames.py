@@ -63,9 +63,10 @@ def test_extraction_is_injected_and_cached(frames: Any, tmp_path: Path) -> None:
     calls: list[tuple[Any, ...]] = []
 
     def extractor(
-        video: Path, completion: bool, condition: str, delta: int | None, hands: str
-    ) -> Keyframes:
-        calls.append((video, completion, condition, delta, hands))
+        video: Path, completion: bool, condition: str, delta: int | None, hands: str,
+        out_dir: Path | None = None, progress: bool = False,
+    ) -> Keyframes:  # fmt: skip
+        calls.append((video, completion, condition, delta, hands, out_dir))
         return Keyframes(fps=30.0, frame_count=312, initial=[0, 75, 311], added=[43], final=[0, 43, 75, 311],
                          completion="paper", source="test")  # fmt: skip
 
@@ -80,6 +81,6 @@ def test_extraction_is_injected_and_cached(frames: Any, tmp_path: Path) -> None:
         )
         res = pipe.run(VIDEO, OBJECTS, frames=frames)
         assert res.plan.keyframes_used == [0, 43, 75, 311]
-    assert calls == [(VIDEO, True, "clean", None, "auto")]  # extracted once, then from the cache
+    assert calls == [(VIDEO, True, "clean", None, "auto", None)]  # extracted once, then from the cache
     assert cache.count("keyframes") == 1
     assert RECORDED_KEYFRAMES  # (the recorded upstream keyframes are what the CLI tests pass)

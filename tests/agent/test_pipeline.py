@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import cv2
+import numpy as np
 import pytest
 
 from longvil.agent.pipeline import ImitationResult, Pipeline, imitate, read_object_list, segment_of
@@ -398,6 +400,8 @@ def test_outputs_written(frames: Any, tmp_path: Path) -> None:
         "verdict",
         "changed",
     } <= set(trace["entries"][0])
+    sheet = cv2.imdecode(np.frombuffer((tmp_path / "keyframes.png").read_bytes(), np.uint8), cv2.IMREAD_COLOR)
+    assert sheet.shape == (2 * 180, 4 * 320, 3)  # the 8 keyframes the planner saw, 4 per row
     program = (tmp_path / "program.py").read_text()
     from longvil.program.compile import actions_of_text
 

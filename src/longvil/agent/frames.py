@@ -52,8 +52,22 @@ class Keyframes(BaseModel):
     params: dict[str, Any] = Field(default_factory=dict)
 
 
-#: ``(video, completion, condition, delta_frames, hands) -> Keyframes``
-KeyframeExtractor = Callable[[Path, bool, str, "int | None", str], Keyframes]
+class KeyframeExtractor(Protocol):
+    """``(video, completion, condition, delta_frames, hands, out_dir, progress) -> Keyframes``.
+
+    ``out_dir``, when given, is a folder the extractor may write its pictures into (speed plot,
+    contact sheet); ``progress`` asks for a progress bar on stderr."""
+
+    def __call__(
+        self,
+        video: Path,
+        completion: bool,
+        condition: str,
+        delta_frames: int | None,
+        hands: str,
+        out_dir: Path | None = None,
+        progress: bool = False,
+    ) -> Keyframes: ...
 
 
 def condition_of(video: Path) -> str:
@@ -62,9 +76,16 @@ def condition_of(video: Path) -> str:
 
 
 def extract_with_hands(
-    video: Path, completion: bool, condition: str, delta_frames: int | None, hands: str
+    video: Path,
+    completion: bool,
+    condition: str,
+    delta_frames: int | None,
+    hands: str,
+    out_dir: Path | None = None,
+    progress: bool = False,
 ) -> Keyframes:
-    """Keyframes from hand speed (:func:`longvil.video.keyframes.extract_keyframes`)."""
+    """Keyframes from hand speed (:func:`longvil.video.keyframes.extract_keyframes`); with
+    ``out_dir``, also its ``keyframes.json``, speed plot and contact sheet."""
     try:
         kf = importlib.import_module("longvil.video.keyframes")
     except ImportError as exc:
@@ -76,7 +97,11 @@ def extract_with_hands(
         delta_frames=delta_frames,
         condition=condition,
     )
-    result = kf.extract_keyframes(str(video), hands=hands, params=params, progress=True)
+    result = kf.extract_keyframes(str(video), hands=hands, params=params, progress=progress)
+    if out_dir is not None:
+        io = importlib.import_module("longvil.video.io")
+        with io.open_video(str(video)) as reader:
+            kf.write_keyframe_outputs(result, reader, out_dir)
     return Keyframes(
         fps=float(result.fps),
         frame_count=int(result.frame_count),
@@ -118,14 +143,27 @@ def read_keyframes_arg(text: str) -> tuple[list[int], list[int] | None]:
         return [int(x) for x in data], None
     if isinstance(data, dict):
         initial = data.get("keyframes", data.get("initial"))
-        final = data.get("final")
-        if final is None and isinstance(data.get("added"), list) and isinstance(initial, list):
-            final = sorted({*initial, *data["added"]})
+        final = data.get("final", data.get("completed_keyframes"))
+        added = data.get("added")
+        if added is None and isinstance(data.get("completion"), dict):
+            added = data["completion"].get("added")
+        if final is None and isinstance(added, list) and isinstance(initial, list):
+            final = sorted({*initial, *added})
         if isinstance(initial, list):
             return [int(x) for x in initial], (
                 [int(x) for x in final] if isinstance(final, list) else None
             )
     raise ConfigError(f"--keyframes {text}: expected a list of frame numbers or a keyframes.json")
+
+
+def video_fingerprint(path: Path) -> str:
+    """SHA-256 of a video file, or of a folder of frames (names and contents)."""
+    if path.is_dir():
+        h = hashlib.sha256()
+        for f in sorted(p for p in path.iterdir() if p.is_file()):
+            h.update(f.name.encode("utf-8") + b"\0" + file_sha256(f).encode("ascii"))
+        return h.hexdigest()
+    return file_sha256(path)
 
 
 def file_sha256(path: Path) -> str:
@@ -141,7 +179,7 @@ def file_sha256(path: Path) -> str:
 
 def open_frames(video: Path) -> Any:
     """Open a video for random frame access (:func:`longvil.video.io.open_video`)."""
-    if not video.is_file():
+    if not video.exists():
         raise VideoError(f"{video}: no such video file")
     try:
         io = importlib.import_module("longvil.video.io")

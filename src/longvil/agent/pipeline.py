@@ -36,13 +36,15 @@ import numpy.typing as npt
 
 from longvil.agent.frames import (
     FrameSource,
+    KeyframeExtractor,
     Keyframes,
     condition_of,
     extract_with_hands,
-    file_sha256,
     given_keyframes,
     open_frames,
+    video_fingerprint,
 )
+from longvil.agent.pictures import keyframe_sheet
 from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.records import (
     CorrectionRecord,
@@ -74,7 +76,7 @@ from longvil.agent.tools import (
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, canonical_name
 from longvil.errors import ConfigError, LongvilError, ModelReplyError
-from longvil.io_utils import atomic_write_json, atomic_write_text
+from longvil.io_utils import atomic_write_bytes, atomic_write_json, atomic_write_text
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
 from longvil.vlm.base import VLM
@@ -85,7 +87,6 @@ log = logging.getLogger(__name__)
 KEYFRAME_NAMESPACE = "keyframes"
 KEYFRAME_VERSION = 1
 
-Extractor = Callable[[Path, bool, str, "int | None", str], Keyframes]
 
 
 # --------------------------------------------------------------------------------------------
@@ -209,6 +210,7 @@ class ImitationResult:
     blocks: list[str]
     trace: Trace
     keyframe_outputs: dict[str, Path] = field(default_factory=dict)
+    keyframes_png: Callable[[], bytes] | None = None  # rendered when the outputs are written
 
     def program_text(self) -> str:
         lines = [
@@ -223,7 +225,8 @@ class ImitationResult:
 
 
 def write_outputs(res: ImitationResult, out_dir: Path) -> dict[str, Path]:
-    """Write ``Result.json``, ``plan.json``, ``program.py`` and ``trace.json`` into ``out_dir``."""
+    """Write ``Result.json``, ``plan.json``, ``program.py``, ``trace.json`` and ``keyframes.png``
+    (the frames the planner saw) into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {
         "result": out_dir / "Result.json",
@@ -235,6 +238,9 @@ def write_outputs(res: ImitationResult, out_dir: Path) -> dict[str, Path]:
     atomic_write_json(paths["plan"], res.plan.model_dump(mode="json"))
     atomic_write_text(paths["program"], res.program_text())
     atomic_write_json(paths["trace"], res.trace.model_dump(mode="json"))
+    if res.keyframes_png is not None:
+        paths["keyframes_png"] = out_dir / "keyframes.png"
+        atomic_write_bytes(paths["keyframes_png"], res.keyframes_png())
     return {**paths, **res.keyframe_outputs}
 
 
@@ -254,7 +260,7 @@ class Pipeline:
         self,
         config: PipelineConfig,
         registry: Registry | None = None,
-        extractor: Extractor | None = None,
+        extractor: KeyframeExtractor | None = None,
         vlms: Mapping[str, VLM] | None = None,
         cache: Cache | None = None,
         progress: bool = False,
@@ -320,7 +326,10 @@ class Pipeline:
         frames: FrameSource,
         given: Sequence[int] | None = None,
         given_final: Sequence[int] | None = None,
+        out_dir: Path | None = None,
     ) -> Keyframes:
+        """The keyframe selection: given, from the cache, or extracted (writing the extractor's
+        pictures into ``out_dir``)."""
         if given is not None:
             kf = given_keyframes(given, frames.fps, frames.frame_count, "given")
             if given_final is not None:
@@ -344,14 +353,16 @@ class Pipeline:
         cache = self.cache
         key = ""
         if cache is not None:
-            key = file_sha256(video) + ":" + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+            key = video_fingerprint(video) + ":" + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
             hit = cache.get(KEYFRAME_NAMESPACE, key)
             if isinstance(hit, dict):
                 try:
                     return Keyframes.model_validate(hit)
                 except ValueError:
                     pass
-        kf = self.extractor(video, True, condition, self.config.delta_frames, self.config.hands)
+        kf = self.extractor(
+            video, True, condition, self.config.delta_frames, self.config.hands, out_dir, self.progress
+        )
         if cache is not None:
             cache.put(KEYFRAME_NAMESPACE, key, kf.model_dump(mode="json"))
         return kf
@@ -365,15 +376,23 @@ class Pipeline:
         keyframes: Sequence[int] | None = None,
         keyframes_final: Sequence[int] | None = None,
         frames: FrameSource | None = None,
+        keyframe_dir: Path | None = None,
     ) -> ImitationResult:
         """Imitate one video.  Raises :class:`~longvil.errors.LongvilError` on bad input or a failed
-        backend; :func:`imitate` writes the trace even then."""
+        backend; :func:`imitate` writes the trace even then.  ``frames`` replaces opening the
+        video; ``keyframe_dir`` receives the keyframe extractor's pictures when it runs."""
         trace = Trace(video=str(video), objects=list(objects), config=self.config.describe())
         self._trace = trace
         started = time.monotonic()
         try:
             return self._run(
-                Path(video), _check_objects(objects), keyframes, keyframes_final, frames, trace
+                Path(video),
+                _check_objects(objects),
+                keyframes,
+                keyframes_final,
+                frames,
+                trace,
+                keyframe_dir,
             )
         except LongvilError as exc:
             trace.status, trace.error = "failed", str(exc)
@@ -394,16 +413,17 @@ class Pipeline:
         given_final: Sequence[int] | None,
         frames_in: FrameSource | None,
         trace: Trace,
+        keyframe_dir: Path | None = None,
     ) -> ImitationResult:
         cfg = self.config
         preset = cfg.preset
         self.check_backends()
         source: Any = frames_in if frames_in is not None else open_frames(video)
         frames = _SharedFrames(source)
-        if frames_in is None and video.is_file():
-            trace.video_sha256 = file_sha256(video)
+        if frames_in is None and video.exists():
+            trace.video_sha256 = video_fingerprint(video)
         scene = Scene(frames, objects, str(video))
-        kf = self.keyframes(video, frames, given, given_final)
+        kf = self.keyframes(video, frames, given, given_final, keyframe_dir)
         used = kf.final if preset.keyframe_completion else kf.initial
         plan_doc = PlanDocument(
             video=str(video),
@@ -462,7 +482,10 @@ class Pipeline:
         trace.budget.steps, trace.budget.max_calls = n_steps, budget.limit
         trace.budget.used, trace.budget.skipped = budget.used, budget.skipped
         result = {"action_sequences": [s.sentence() for s in final_steps], "code": blocks}
-        return ImitationResult(result, plan_doc, blocks, trace)
+        added = [k for k in kf.added if k in used]
+        return ImitationResult(
+            result, plan_doc, blocks, trace, keyframes_png=lambda: keyframe_sheet(frames, used, added)
+        )
 
     # -- R_plan -------------------------------------------------------------------------------
 
@@ -952,11 +975,13 @@ def imitate(
     pipe = pipeline or Pipeline(config or PipelineConfig(), progress=progress)
     out = Path(out_dir)
     try:
-        res = pipe.run(video, objects, keyframes, keyframes_final)
+        res = pipe.run(video, objects, keyframes, keyframes_final, keyframe_dir=out / "keyframes")
     except LongvilError:
         trace = pipe.last_trace
         if trace is not None:
             atomic_write_json(out / "trace.json", trace.model_dump(mode="json"))
         raise
-    res.keyframe_outputs = write_outputs(res, out)
+    kf_dir = out / "keyframes"
+    extracted = {p.stem: p for p in sorted(kf_dir.glob("*"))} if kf_dir.is_dir() else {}
+    res.keyframe_outputs = {**write_outputs(res, out), **extracted}
     return res
