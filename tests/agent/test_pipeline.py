@@ -472,3 +472,31 @@ def test_relation_round_trip_in_sentences() -> None:
             step.sentence(), ["green cuboid", "red cylinder", "white bowl"]
         )
         assert back is not None and back.step == step
+
+
+def recorded_extractor(video: Path, completion: bool, *args: Any, **kwargs: Any) -> Any:
+    """The upstream run's keyframes of the sample video (a picklable extractor)."""
+    from longvil.agent.frames import Keyframes
+
+    return Keyframes(fps=30.0, frame_count=312, initial=RECORDED_KEYFRAMES, final=RECORDED_KEYFRAMES)
+
+
+def test_bench_sample_function_passes_only_the_object_list(tmp_path: Path) -> None:
+    import pickle
+
+    from longvil.agent.pipeline import ImitateSample
+    from longvil.bench.dataset import load_benchmark
+    from tests.conftest import SAMPLE_DIR
+
+    sample = next(s for s in load_benchmark(SAMPLE_DIR.parent.parent) if s.condition == "clean")
+    script = tmp_path / "script.json"
+    script.write_text(json.dumps({"GetPlan": [plan_json(GT)]}))
+    config = PipelineConfig(backend="scripted", ablation="A", cache=False)
+    config.vlm.script = script
+    fn = pickle.loads(pickle.dumps(ImitateSample(config, recorded_extractor)))  # for bench --jobs N
+    calls, cost = fn(sample, tmp_path / "out")
+    assert (calls, cost) == (1, 0.0)
+    result = json.loads((tmp_path / "out" / "Result.json").read_text())
+    assert result["code"] == compile_steps([s.atomic() for s in GT])
+    trace = json.loads((tmp_path / "out" / "trace.json").read_text())
+    assert trace["objects"] == sample.task.object_list

@@ -618,14 +618,17 @@ class Pipeline:
             ("S", g) for g in s_groups
         ]
         paid = {"T": self._paid("TemporalVerify"), "S": self._paid("SpatialVerify")}
-        allowed, room = [], budget.left()
+        allowed: list[tuple[str, list[Any]]] = []
+        dropped: list[tuple[str, list[Any]]] = []
+        room = budget.left()
         for job in jobs:
             if paid[job[0]]:
                 if room <= 0:
+                    dropped.append(job)
                     continue
                 room -= 1
             allowed.append(job)
-        for kind, g in (j for j in jobs if j not in allowed):
+        for kind, g in dropped:
             budget.skipped.append(
                 f"{'TemporalVerify' if kind == 'T' else 'SpatialVerify'} step(s) {[i.number for i in g]}"
             )
@@ -957,6 +960,27 @@ def read_object_list(task_path: str | Path) -> list[str]:
     if not isinstance(objects, list) or not all(isinstance(o, str) for o in objects) or not objects:
         raise ConfigError(f"{path}: field 'object_list' must be a non-empty list of names")
     return [str(o) for o in objects]
+
+
+class ImitateSample:
+    """A picklable ``bench run`` sample function: runs the pipeline on one benchmark sample's
+    video with **only** its ``object_list`` and returns ``(model calls not served by the cache,
+    cost in USD)``.  ``extractor`` (a module-level function, to stay picklable) replaces keyframe
+    extraction."""
+
+    def __init__(self, config: PipelineConfig, extractor: KeyframeExtractor | None = None) -> None:
+        self.config = config
+        self.extractor = extractor
+
+    def __call__(self, sample: Any, out_dir: Path) -> tuple[int, float]:
+        video = getattr(sample, "video", None)
+        if video is None:
+            raise ConfigError(f"{getattr(sample, 'key', sample)}: the sample has no video")
+        objects = list(sample.task.object_list)
+        pipe = Pipeline(self.config, extractor=self.extractor)
+        res = imitate(video, objects, out_dir, pipeline=pipe)
+        u = res.trace.usage
+        return u.calls - u.cached_calls, u.cost_usd
 
 
 def imitate(
