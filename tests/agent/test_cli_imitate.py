@@ -381,7 +381,11 @@ def test_default_keyframes_from_hand_speed(env: Path, tmp_path: Path, keyframe_c
 
     env.mkdir(parents=True, exist_ok=True)
     shutil.copy(keyframe_cache / "cache.sqlite", env / "cache.sqlite")
-    assert {p.name for p in (keyframe_cache / "kf_out").iterdir()} >= {"keyframes.json", "speed_plot.png", "contact_sheet.png"}
+    assert {p.name for p in (keyframe_cache / "kf_out").iterdir()} >= {
+        "keyframes.json",
+        "speed_plot.png",
+        "contact_sheet.png",
+    }
     out = tmp_path / "out"
     with ChatServer(lambda r: plan_json(GT) if r.role == "GetPlan" else verifier(r, GT)) as server:
         argv = args(server, out)
@@ -394,3 +398,31 @@ def test_default_keyframes_from_hand_speed(env: Path, tmp_path: Path, keyframe_c
     assert getplan.frame_labels == plan["keyframes_used"] == plan["keyframes"]["final"]
     assert len(getplan.image_urls) == len(plan["keyframes_used"]) >= 4
     assert result_actions(out) == GT_ACTIONS
+
+
+def test_a_trace_replays_offline(env: Path, tmp_path: Path) -> None:
+    wrong = [
+        GT[0],
+        pick_place("purple triangularprism", "right", "blue hexagonalprism", [138, 169]),
+        GT[2],
+    ]
+
+    def responder(r: RecordedRequest) -> str:
+        if r.role == "GetPlan":
+            return plan_json(wrong)
+        if r.role == "CorrectPlan":
+            return plan_json(GT)
+        return verifier(r, wrong, {2: "left"})
+
+    with ChatServer(responder) as server:
+        assert main(args(server, tmp_path / "live")) == 0
+    replay = [
+        "imitate", str(VIDEO), "--objects", OBJECTS_ARG, "--out", str(tmp_path / "replayed"),
+        "--keyframes", KEYFRAMES_ARG, "--backend", "replay", "--replay", str(tmp_path / "live" / "trace.json"),
+    ]  # fmt: skip
+    assert main(replay) == 0  # no server now
+    live = json.loads((tmp_path / "live" / "Result.json").read_text())
+    assert json.loads((tmp_path / "replayed" / "Result.json").read_text()) == live
+    assert result_actions(tmp_path / "replayed") == GT_ACTIONS
+    # a different request is not in the transcript: it fails, naming the role
+    assert main([*replay[:-4], "--ablation", "A", "--max-side", "256", *replay[-4:]]) == 2

@@ -81,6 +81,8 @@ def test_extraction_is_injected_and_cached(frames: Any, tmp_path: Path) -> None:
         )
         res = pipe.run(VIDEO, OBJECTS, frames=frames)
         assert res.plan.keyframes_used == [0, 43, 75, 311]
-    assert calls == [(VIDEO, True, "clean", None, "auto", None)]  # extracted once, then from the cache
+    assert calls == [
+        (VIDEO, True, "clean", None, "auto", None)
+    ]  # extracted once, then from the cache
     assert cache.count("keyframes") == 1
     assert RECORDED_KEYFRAMES  # (the recorded upstream keyframes are what the CLI tests pass)

@@ -400,7 +400,9 @@ def test_outputs_written(frames: Any, tmp_path: Path) -> None:
         "verdict",
         "changed",
     } <= set(trace["entries"][0])
-    sheet = cv2.imdecode(np.frombuffer((tmp_path / "keyframes.png").read_bytes(), np.uint8), cv2.IMREAD_COLOR)
+    sheet = cv2.imdecode(
+        np.frombuffer((tmp_path / "keyframes.png").read_bytes(), np.uint8), cv2.IMREAD_COLOR
+    )
     assert sheet.shape == (2 * 180, 4 * 320, 3)  # the 8 keyframes the planner saw, 4 per row
     program = (tmp_path / "program.py").read_text()
     from longvil.program.compile import actions_of_text
@@ -478,7 +480,9 @@ def recorded_extractor(video: Path, completion: bool, *args: Any, **kwargs: Any)
     """The upstream run's keyframes of the sample video (a picklable extractor)."""
     from longvil.agent.frames import Keyframes
 
-    return Keyframes(fps=30.0, frame_count=312, initial=RECORDED_KEYFRAMES, final=RECORDED_KEYFRAMES)
+    return Keyframes(
+        fps=30.0, frame_count=312, initial=RECORDED_KEYFRAMES, final=RECORDED_KEYFRAMES
+    )
 
 
 def test_bench_sample_function_passes_only_the_object_list(tmp_path: Path) -> None:

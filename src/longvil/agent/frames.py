@@ -203,6 +203,7 @@ class _Cv2Frames:
         if self._count <= 0:
             raise VideoError(f"{path}: the video has no frames")
         self._path = path
+        self._next = 0  # the frame the next read() returns without seeking
 
     @property
     def fps(self) -> float:
@@ -215,8 +216,14 @@ class _Cv2Frames:
     def read(self, index: int) -> npt.NDArray[np.uint8]:
         if not 0 <= index < self._count:
             raise VideoError(f"{self._path}: frame {index} is outside 0..{self._count - 1}")
-        self._cap.set(self._cv2.CAP_PROP_POS_FRAMES, index)
+        if not self._next <= index <= self._next + 90:  # decoding forward beats seeking
+            self._cap.set(self._cv2.CAP_PROP_POS_FRAMES, index)
+            self._next = index
+        while self._next < index:
+            self._cap.grab()
+            self._next += 1
         ok, bgr = self._cap.read()
+        self._next = index + 1
         if not ok or bgr is None:
             raise VideoError(f"{self._path}: cannot decode frame {index}")
         return np.ascontiguousarray(bgr[:, :, ::-1])

@@ -25,10 +25,14 @@ def keyframe_sheet(
     for k in keyframes:
         rgb = np.asarray(frames.read(int(k)), dtype=np.uint8)
         h, w = rgb.shape[:2]
-        tile = cv2.resize(rgb, (thumb_width, max(1, round(h * thumb_width / w))), interpolation=cv2.INTER_AREA)
+        tile = cv2.resize(
+            rgb, (thumb_width, max(1, round(h * thumb_width / w))), interpolation=cv2.INTER_AREA
+        )
         label = f"Frame {k}" + (" +" if k in extra else "")
         for color, thick in (((0, 0, 0), 4), ((255, 255, 255), 1)):
-            cv2.putText(tile, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, color, thick, cv2.LINE_AA)
+            cv2.putText(
+                tile, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, color, thick, cv2.LINE_AA
+            )
         tiles.append(tile)
     if not tiles:
         tiles = [np.full((180, thumb_width, 3), 255, np.uint8)]

@@ -88,7 +88,6 @@ KEYFRAME_NAMESPACE = "keyframes"
 KEYFRAME_VERSION = 1
 
 
-
 # --------------------------------------------------------------------------------------------
 # Helpers
 
@@ -96,7 +95,7 @@ KEYFRAME_VERSION = 1
 class _SharedFrames:
     """A thread-safe, caching view of a frame source (roles read frames concurrently)."""
 
-    def __init__(self, inner: Any, capacity: int = 48) -> None:
+    def __init__(self, inner: Any, capacity: int = 64) -> None:
         self._inner = inner
         self._lock = threading.Lock()
         self._cache: OrderedDict[int, npt.NDArray[np.uint8]] = OrderedDict()
@@ -120,6 +119,13 @@ class _SharedFrames:
             if len(self._cache) > self._capacity:
                 self._cache.popitem(last=False)
             return frame
+
+    def prefetch(self, indices: Sequence[int]) -> None:
+        """Decode ``indices`` in increasing order (a forward pass, not a seek per frame)."""
+        wanted = sorted({int(i) for i in indices})
+        self._capacity = max(self._capacity, len(wanted) + 16)
+        for i in wanted:
+            self.read(i)
 
 
 class CallBudget:
@@ -353,7 +359,11 @@ class Pipeline:
         cache = self.cache
         key = ""
         if cache is not None:
-            key = video_fingerprint(video) + ":" + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+            key = (
+                video_fingerprint(video)
+                + ":"
+                + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+            )
             hit = cache.get(KEYFRAME_NAMESPACE, key)
             if isinstance(hit, dict):
                 try:
@@ -361,7 +371,13 @@ class Pipeline:
                 except ValueError:
                     pass
         kf = self.extractor(
-            video, True, condition, self.config.delta_frames, self.config.hands, out_dir, self.progress
+            video,
+            True,
+            condition,
+            self.config.delta_frames,
+            self.config.hands,
+            out_dir,
+            self.progress,
         )
         if cache is not None:
             cache.put(KEYFRAME_NAMESPACE, key, kf.model_dump(mode="json"))
@@ -425,6 +441,7 @@ class Pipeline:
         scene = Scene(frames, objects, str(video))
         kf = self.keyframes(video, frames, given, given_final, keyframe_dir)
         used = kf.final if preset.keyframe_completion else kf.initial
+        frames.prefetch(used)
         plan_doc = PlanDocument(
             video=str(video),
             objects=list(objects),
@@ -484,7 +501,11 @@ class Pipeline:
         result = {"action_sequences": [s.sentence() for s in final_steps], "code": blocks}
         added = [k for k in kf.added if k in used]
         return ImitationResult(
-            result, plan_doc, blocks, trace, keyframes_png=lambda: keyframe_sheet(frames, used, added)
+            result,
+            plan_doc,
+            blocks,
+            trace,
+            keyframes_png=lambda: keyframe_sheet(frames, used, added),
         )
 
     # -- R_plan -------------------------------------------------------------------------------
