@@ -44,8 +44,8 @@ from longvil.agent.frames import (
     open_frames,
     video_fingerprint,
 )
-from longvil.agent.pictures import keyframe_sheet
 from longvil.agent.parse import Label, ParsedStep
+from longvil.agent.pictures import keyframe_sheet
 from longvil.agent.records import (
     CorrectionRecord,
     PlanDocument,
