@@ -204,7 +204,7 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--temperature", type=float, default=0.0)
     p.add_argument("--max-side", type=int, default=768, metavar="N", help="longest image side sent")
-    p.add_argument("--max-tokens", type=int, default=1500)
+    p.add_argument("--max-tokens", type=int, default=2048)
     p.add_argument(
         "--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)"
     )

@@ -91,7 +91,7 @@ class PipelineConfig(BaseModel):
     codegen: Literal["compiler", "vlm"] = "compiler"
     code_verify: Literal["static", "vlm"] = "static"
     temperature: float = Field(0.0, ge=0, le=2)
-    max_tokens: int = Field(1500, ge=16)
+    max_tokens: int = Field(2048, ge=16)
     max_side: int = Field(768, ge=64, le=4096)
     jpeg_quality: int = Field(85, ge=30, le=100)
     max_calls: int | None = Field(None, ge=1)

@@ -183,6 +183,13 @@ def test_recorded_code_verify_output() -> None:
     assert "getpos('blue hexagonalprism', 'front')" in blocks[-1]
 
 
+def test_every_codelog_reply_is_covered() -> None:
+    log = recorded("Codelogs")
+    replies = {i for i, m in enumerate(log) if m["role"] in ("assistant", "tool-response")}
+    # 3: GenerateCode output, 5: CodeVerify output (tests above); 2/4/6/8 and 7/9 below
+    assert replies == {2, 3, 4, 5, 6, 7, 8, 9}
+
+
 @pytest.mark.parametrize("index", [2, 4, 6, 8])
 def test_codelog_agent_messages_hold_code(index: int) -> None:
     """The agent's own messages: their code is tool calls, not robot programs."""

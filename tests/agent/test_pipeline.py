@@ -504,3 +504,23 @@ def test_bench_sample_function_passes_only_the_object_list(tmp_path: Path) -> No
     assert result["code"] == compile_steps([s.atomic() for s in GT])
     trace = json.loads((tmp_path / "out" / "trace.json").read_text())
     assert trace["objects"] == sample.task.object_list
+
+
+def test_model_reply_errors_in_later_roles_fall_back(frames: Any) -> None:
+    wrong = [GT[0], pick_place("purple triangularprism", "behind", "blue hexagonalprism", [138, 169]), GT[2]]
+
+    def responder(r: VLMRequest) -> Any:
+        n = steps_of(r)
+        if r.role == "GetPlan":
+            return plan_json(wrong)
+        if r.role == "TemporalVerify":
+            return yes(n)
+        if r.role == "SpatialVerify":
+            return observed(wrong, n, {2: "left"})
+        return ModelReplyError(r.role, "unreadable")  # CorrectPlan, GenerateCode, CorrectCode
+
+    res, _ = run(frames, responder, codegen="vlm")
+    assert actions(res) == [str(a) for s in GT for a in s.atomic()]
+    assert res.blocks == compile_steps([s.atomic() for s in GT])
+    assert res.plan.steps[1].correction is not None and res.plan.steps[1].correction.by == "SpatialVerify"
+    assert any(e.role == "GenerateCode" and e.error for e in res.trace.entries)

@@ -34,6 +34,12 @@ def test_hit_after_miss_persists_across_instances(tmp_path: Path) -> None:
     assert len(inner.requests) == 2
 
 
+def test_empty_replies_are_not_cached(tmp_path: Path) -> None:
+    inner = ScriptedVLM(["", "now"])
+    vlm = CachedVLM(inner, Cache(tmp_path))
+    assert [vlm.complete(req()).text for _ in range(3)] == ["", "now", "now"]
+
+
 def test_sampled_calls_bypass_unless_forced(tmp_path: Path) -> None:
     inner = ScriptedVLM(["a", "b", "c", "d"])
     vlm = CachedVLM(inner, Cache(tmp_path))

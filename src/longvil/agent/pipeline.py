@@ -60,6 +60,7 @@ from longvil.agent.tools import (
     CodeFix,
     CodeItem,
     CodeResult,
+    CodeVerifyResult,
     Evidence,
     PlanFlag,
     Registry,
@@ -581,10 +582,14 @@ class Pipeline:
         corrections: dict[int, ParsedStep] = {}
         backend = cfg.role_backend("CorrectPlan")
         if budget.allows() or not self._paid("CorrectPlan"):
-            result = self.role("CorrectPlan").correct(scene, plan, flags)
-            budget.spend(result.evidence)
-            corrections = result.corrections
-            evidence = result.evidence
+            try:
+                result = self.role("CorrectPlan").correct(scene, plan, flags)
+                budget.spend(result.evidence)
+                corrections = result.corrections
+                evidence = result.evidence
+            except ModelReplyError as exc:  # the model's fault: fall back, as for a bad answer
+                budget.used += int(self._paid("CorrectPlan"))
+                evidence = Evidence(summary=f"no usable answer: {exc}")
         else:
             budget.skipped.append("CorrectPlan")
             evidence = Evidence(summary="skipped: the call budget is spent")
@@ -736,7 +741,13 @@ class Pipeline:
         if self._paid("GenerateCode", gen_backend) and not budget.allows():
             budget.skipped.append("GenerateCode")
             gen_backend = "compiler"
-        gen = self.role("GenerateCode", gen_backend).generate(scene, steps)
+        try:
+            gen = self.role("GenerateCode", gen_backend).generate(scene, steps)
+        except ModelReplyError as exc:
+            budget.used += int(self._paid("GenerateCode", gen_backend))
+            trace.add("G_code", "GenerateCode", gen_backend, steps=numbers, error=str(exc))
+            gen_backend = "compiler"
+            gen = self.role("GenerateCode", gen_backend).generate(scene, steps)
         budget.spend(gen.evidence)
         blocks = [gen.blocks.get(n, "") for n in numbers]
         trace.add(
@@ -784,7 +795,11 @@ class Pipeline:
             ok_numbers = [n for n in numbers if n not in failing]
             if ok_numbers and (budget.left() >= 2 or not self._paid("CodeVerify")):
                 items = [CodeItem(n, steps[n - 1], blocks[n - 1]) for n in ok_numbers]
-                res = self.role("CodeVerify").verify(scene, items)
+                try:
+                    res = self.role("CodeVerify").verify(scene, items)
+                except ModelReplyError as exc:
+                    budget.used += int(self._paid("CodeVerify"))
+                    res = CodeVerifyResult({}, Evidence(summary=f"no usable answer: {exc}"))
                 budget.spend(res.evidence)
                 wrong = [n for n, j in res.verdicts.items() if j.ok is False]
                 for n in wrong:
@@ -843,7 +858,11 @@ class Pipeline:
         if self._paid("CorrectCode", backend) and not budget.allows():
             budget.skipped.append("CorrectCode")
             backend = "compiler"
-        res = self.role("CorrectCode", backend).correct(scene, fixes)
+        try:
+            res = self.role("CorrectCode", backend).correct(scene, fixes)
+        except ModelReplyError as exc:  # the compiler below stands in for every block
+            budget.used += int(self._paid("CorrectCode", backend))
+            res = CodeResult({}, Evidence(summary=f"no usable answer: {exc}"))
         budget.spend(res.evidence)
         candidate = list(blocks)
         for n, code in res.blocks.items():

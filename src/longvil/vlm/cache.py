@@ -145,5 +145,6 @@ class CachedVLM:
         reply = self.inner.complete(request)
         if reply.request_hash != key:
             reply = replace(reply, request_hash=key)
-        self.cache.put(VLM_NAMESPACE, key, reply.to_record())
+        if reply.text.strip():  # an empty answer is a glitch worth asking again, not a reply
+            self.cache.put(VLM_NAMESPACE, key, reply.to_record())
         return reply
