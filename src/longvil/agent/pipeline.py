@@ -24,15 +24,10 @@ import logging
 import sys
 import threading
 import time
-from collections import OrderedDict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import numpy as np
-import numpy.typing as npt
 
 from longvil.agent.frames import (
     FrameSource,
@@ -44,6 +39,7 @@ from longvil.agent.frames import (
     open_frames,
     video_fingerprint,
 )
+from longvil.agent.outputs import ImitationResult, write_outputs
 from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.pictures import keyframe_sheet
 from longvil.agent.records import (
@@ -54,6 +50,7 @@ from longvil.agent.records import (
     TemporalRecord,
     Trace,
 )
+from longvil.agent.steps import CallBudget, SharedFrames, segment_of, step_changes
 from longvil.agent.tools import (
     REGISTRY,
     BackendContext,
@@ -77,7 +74,7 @@ from longvil.agent.tools import (
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, canonical_name
 from longvil.errors import ConfigError, LongvilError, ModelReplyError
-from longvil.io_utils import atomic_write_bytes, atomic_write_json, atomic_write_text
+from longvil.io_utils import atomic_write_json
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
 from longvil.vlm.base import VLM
@@ -87,168 +84,6 @@ log = logging.getLogger(__name__)
 
 KEYFRAME_NAMESPACE = "keyframes"
 KEYFRAME_VERSION = 1
-
-
-# --------------------------------------------------------------------------------------------
-# Helpers
-
-
-class _SharedFrames:
-    """A thread-safe, caching view of a frame source (roles read frames concurrently)."""
-
-    def __init__(self, inner: Any, capacity: int = 64) -> None:
-        self._inner = inner
-        self._lock = threading.Lock()
-        self._cache: OrderedDict[int, npt.NDArray[np.uint8]] = OrderedDict()
-        self._capacity = capacity
-
-    @property
-    def fps(self) -> float:
-        return float(self._inner.fps)
-
-    @property
-    def frame_count(self) -> int:
-        return int(self._inner.frame_count)
-
-    def read(self, index: int) -> npt.NDArray[np.uint8]:
-        with self._lock:
-            if index in self._cache:
-                self._cache.move_to_end(index)
-                return self._cache[index]
-            frame = np.asarray(self._inner.read(int(index)), dtype=np.uint8)
-            self._cache[index] = frame
-            if len(self._cache) > self._capacity:
-                self._cache.popitem(last=False)
-            return frame
-
-    def prefetch(self, indices: Sequence[int]) -> None:
-        """Decode ``indices`` in increasing order (a forward pass, not a seek per frame)."""
-        wanted = sorted({int(i) for i in indices})
-        self._capacity = max(self._capacity, len(wanted) + 16)
-        for i in wanted:
-            self.read(i)
-
-
-class CallBudget:
-    """Counts model calls (cache hits included, so a warm re-run takes the same path)."""
-
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
-        self.used = 0
-        self.skipped: list[str] = []
-
-    def left(self) -> int:
-        return self.limit - self.used
-
-    def allows(self, n: int = 1) -> bool:
-        return self.used + n <= self.limit
-
-    def spend(self, evidence: Evidence) -> None:
-        self.used += len(evidence.calls)
-
-
-def step_changes(old: PlanStep | None, new: PlanStep | None) -> list[str]:
-    """What differs between two versions of a step, in words."""
-    if old is None and new is None:
-        return []
-    if old is None:
-        return [f"added: {new.description if new else ''}"]
-    if new is None:
-        return [f"dropped: {old.description}"]
-    a, b = old.atomic(), new.atomic()
-    if len(a) != len(b) or any(x.op != y.op for x, y in zip(a, b, strict=False)):
-        return [f"action {old.description} -> {new.description}"]
-    out = []
-    for x, y in zip(a, b, strict=True):
-        if x.obj != y.obj:
-            out.append(
-                f"{'object' if x.op.value == 'pick' else 'reference'} {x.obj!r} -> {y.obj!r}"
-            )
-        if x.rel != y.rel and x.rel is not None and y.rel is not None:
-            out.append(f"relation {x.rel.value} -> {y.rel.value}")
-    if old.frames != new.frames and new.frames:
-        out.append(f"frames {old.frames} -> {new.frames}")
-    return out
-
-
-def _subsample(frames: Sequence[int], limit: int) -> list[int]:
-    fs = sorted(set(frames))
-    if len(fs) <= limit:
-        return fs
-    idx = np.linspace(0, len(fs) - 1, limit).round().astype(int)
-    return [fs[i] for i in sorted(set(idx.tolist()))]
-
-
-def segment_of(
-    step: PlanStep | None,
-    keyframes: Sequence[int],
-    frame_count: int,
-    limit: int,
-    before: int | None = None,
-    after: int | None = None,
-) -> list[int]:
-    """The frames TemporalVerify looks at: the step's own frames (within the video); one frame is
-    widened by its neighbouring keyframes; none → the keyframes between the neighbouring steps."""
-    own = [f for f in (step.frames if step is not None else []) if 0 <= f < frame_count]
-    ks = sorted(keyframes)
-    if len(own) >= 2:
-        return _subsample(own, limit)
-    if len(own) == 1:
-        f = own[0]
-        prev = [k for k in ks if k < f][-1:]
-        nxt = [k for k in ks if k > f][:1]
-        return _subsample([*prev, f, *nxt], limit)
-    lo = before if before is not None else -1
-    hi = after if after is not None else frame_count
-    between = [k for k in ks if lo < k < hi]
-    return _subsample(between or ks, limit)
-
-
-# --------------------------------------------------------------------------------------------
-# Results
-
-
-@dataclass
-class ImitationResult:
-    """A finished run: ``result`` is ``Result.json``'s content."""
-
-    result: dict[str, list[str]]
-    plan: PlanDocument
-    blocks: list[str]
-    trace: Trace
-    keyframe_outputs: dict[str, Path] = field(default_factory=dict)
-    keyframes_png: Callable[[], bytes] | None = None  # rendered when the outputs are written
-
-    def program_text(self) -> str:
-        lines = [
-            "# longvil imitate — robot program (parsed, never executed, by longvil's tools)",
-            f"# video: {self.plan.video}",
-            f"# objects: {', '.join(self.plan.objects)}",
-        ]
-        for i, (step, block) in enumerate(zip(self.plan.final, self.blocks, strict=False), start=1):
-            lines.append(f"# step {i}: {step.description}")
-            lines.extend(block.split("\n") if block else ["# (no code for this step)"])
-        return "\n".join(lines) + "\n"
-
-
-def write_outputs(res: ImitationResult, out_dir: Path) -> dict[str, Path]:
-    """Write ``Result.json``, ``plan.json``, ``program.py``, ``trace.json`` and ``keyframes.png``
-    (the frames the planner saw) into ``out_dir``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {
-        "result": out_dir / "Result.json",
-        "plan": out_dir / "plan.json",
-        "program": out_dir / "program.py",
-        "trace": out_dir / "trace.json",
-    }
-    atomic_write_json(paths["result"], res.result)
-    atomic_write_json(paths["plan"], res.plan.model_dump(mode="json"))
-    atomic_write_text(paths["program"], res.program_text())
-    atomic_write_json(paths["trace"], res.trace.model_dump(mode="json"))
-    if res.keyframes_png is not None:
-        paths["keyframes_png"] = out_dir / "keyframes.png"
-        atomic_write_bytes(paths["keyframes_png"], res.keyframes_png())
-    return {**paths, **res.keyframe_outputs}
 
 
 # --------------------------------------------------------------------------------------------
@@ -436,7 +271,7 @@ class Pipeline:
         preset = cfg.preset
         self.check_backends()
         source: Any = frames_in if frames_in is not None else open_frames(video)
-        frames = _SharedFrames(source)
+        frames = SharedFrames(source)
         if frames_in is None and video.exists():
             trace.video_sha256 = video_fingerprint(video)
         scene = Scene(frames, objects, str(video))
@@ -1049,3 +884,16 @@ def imitate(
     extracted = {p.stem: p for p in sorted(kf_dir.glob("*"))} if kf_dir.is_dir() else {}
     res.keyframe_outputs = {**write_outputs(res, out), **extracted}
     return res
+
+
+__all__ = [
+    "CallBudget",
+    "ImitateSample",
+    "ImitationResult",
+    "Pipeline",
+    "imitate",
+    "read_object_list",
+    "segment_of",
+    "step_changes",
+    "write_outputs",
+]

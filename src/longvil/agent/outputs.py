@@ -1,0 +1,53 @@
+"""A finished run and the files it writes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from longvil.agent.records import PlanDocument, Trace
+from longvil.io_utils import atomic_write_bytes, atomic_write_json, atomic_write_text
+
+
+@dataclass
+class ImitationResult:
+    """A finished run: ``result`` is ``Result.json``'s content."""
+
+    result: dict[str, list[str]]
+    plan: PlanDocument
+    blocks: list[str]
+    trace: Trace
+    keyframe_outputs: dict[str, Path] = field(default_factory=dict)
+    keyframes_png: Callable[[], bytes] | None = None  # rendered when the outputs are written
+
+    def program_text(self) -> str:
+        lines = [
+            "# longvil imitate — robot program (parsed, never executed, by longvil's tools)",
+            f"# video: {self.plan.video}",
+            f"# objects: {', '.join(self.plan.objects)}",
+        ]
+        for i, (step, block) in enumerate(zip(self.plan.final, self.blocks, strict=False), start=1):
+            lines.append(f"# step {i}: {step.description}")
+            lines.extend(block.split("\n") if block else ["# (no code for this step)"])
+        return "\n".join(lines) + "\n"
+
+
+def write_outputs(res: ImitationResult, out_dir: Path) -> dict[str, Path]:
+    """Write ``Result.json``, ``plan.json``, ``program.py``, ``trace.json`` and ``keyframes.png``
+    (the frames the planner saw) into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "result": out_dir / "Result.json",
+        "plan": out_dir / "plan.json",
+        "program": out_dir / "program.py",
+        "trace": out_dir / "trace.json",
+    }
+    atomic_write_json(paths["result"], res.result)
+    atomic_write_json(paths["plan"], res.plan.model_dump(mode="json"))
+    atomic_write_text(paths["program"], res.program_text())
+    atomic_write_json(paths["trace"], res.trace.model_dump(mode="json"))
+    if res.keyframes_png is not None:
+        paths["keyframes_png"] = out_dir / "keyframes.png"
+        atomic_write_bytes(paths["keyframes_png"], res.keyframes_png())
+    return {**paths, **res.keyframe_outputs}
