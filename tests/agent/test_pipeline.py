@@ -507,7 +507,11 @@ def test_bench_sample_function_passes_only_the_object_list(tmp_path: Path) -> No
 
 
 def test_model_reply_errors_in_later_roles_fall_back(frames: Any) -> None:
-    wrong = [GT[0], pick_place("purple triangularprism", "behind", "blue hexagonalprism", [138, 169]), GT[2]]
+    wrong = [
+        GT[0],
+        pick_place("purple triangularprism", "behind", "blue hexagonalprism", [138, 169]),
+        GT[2],
+    ]
 
     def responder(r: VLMRequest) -> Any:
         n = steps_of(r)
@@ -522,5 +526,8 @@ def test_model_reply_errors_in_later_roles_fall_back(frames: Any) -> None:
     res, _ = run(frames, responder, codegen="vlm")
     assert actions(res) == [str(a) for s in GT for a in s.atomic()]
     assert res.blocks == compile_steps([s.atomic() for s in GT])
-    assert res.plan.steps[1].correction is not None and res.plan.steps[1].correction.by == "SpatialVerify"
+    assert (
+        res.plan.steps[1].correction is not None
+        and res.plan.steps[1].correction.by == "SpatialVerify"
+    )
     assert any(e.role == "GenerateCode" and e.error for e in res.trace.entries)
