@@ -12,8 +12,9 @@ D      yes                  yes                   yes              +R_code (defa
 Which backend answers each role: ``backend`` for the visual roles (GetPlan, TemporalVerify,
 SpatialVerify, CorrectPlan); GenerateCode is the deterministic ``compiler`` unless
 ``codegen="vlm"``; CodeVerify always runs the static checker and, with ``code_verify="vlm"``,
-asks ``backend`` too; CorrectCode asks ``backend`` (the compiler stands in when a correction
-fails the static check or the call budget is spent).  ``roles`` overrides any of these by name.
+asks ``backend`` too; CorrectCode asks ``backend`` whenever a model wrote or reviewed the code
+(else the ``compiler``; it also stands in when a correction fails the static check or the call
+budget is spent).  ``roles`` overrides any of these by name.
 """
 
 from __future__ import annotations
@@ -125,6 +126,8 @@ class PipelineConfig(BaseModel):
             return self.roles[role]
         if role == "GenerateCode":
             return "compiler" if self.codegen == "compiler" else self.backend
+        if role == "CorrectCode" and self.codegen == "compiler" and self.code_verify == "static":
+            return "compiler"  # compiled code always passes the static check: nothing to ask
         return self.backend
 
     def call_budget(self, steps: int) -> int:

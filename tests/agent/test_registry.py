@@ -108,10 +108,12 @@ def test_role_overrides_and_role_backend() -> None:
     with pytest.raises(ConfigError, match="ROLE=BACKEND"):
         parse_role_overrides(["GetPlan"])
     cfg = PipelineConfig(backend="openai")
-    assert (
-        cfg.role_backend("GenerateCode") == "compiler"
-        and cfg.role_backend("CorrectCode") == "openai"
-    )
+    assert cfg.role_backend("GenerateCode") == cfg.role_backend("CorrectCode") == "compiler"
+    assert PipelineConfig(code_verify="vlm").role_backend("CorrectCode") == "openai"
+    assert PipelineConfig(codegen="vlm").role_backend("CorrectCode") == "openai"
+    # a backend of the visual roles only (like vision) runs the default D without code roles
+    vision = PipelineConfig(backend="vision")
+    assert {vision.role_backend(r) for r in ("GenerateCode", "CorrectCode")} == {"compiler"}
     assert PipelineConfig(codegen="vlm").role_backend("GenerateCode") == "openai"
     assert PipelineConfig(roles={"GetPlan": "vision"}).role_backend("GetPlan") == "vision"
     assert cfg.call_budget(3) == 10 and PipelineConfig(batched=True).call_budget(9) == 5

@@ -82,3 +82,27 @@ def test_scripted_forms() -> None:
     boom = ScriptedVLM([BackendError("down")])
     with pytest.raises(BackendError, match="down"):
         boom.complete(req("A"))
+
+
+def test_script_server_from_the_command_line(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from longvil.vlm.openai_compat import OpenAICompatVLM, RetryPolicy
+
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps({"GetPlan": ["first", "again"]}))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "longvil.vlm.testing", str(script)],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        url = line.split(" at ", 1)[1].split(" ", 1)[0]
+        vlm = OpenAICompatVLM(base_url=url, environ={}, retry=RetryPolicy(attempts=3, base_s=0.05))
+        texts = [vlm.complete(req("GetPlan", str(i))).text for i in range(3)]
+        assert texts == ["first", "again", "again"]
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)

@@ -255,3 +255,35 @@ class ChatServer:
     def roles(self) -> list[str]:
         with self._lock:
             return [r.role for r in self.requests]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m longvil.vlm.testing SCRIPT.json [--port N]``: serve a script over HTTP until
+    interrupted (a role's last reply repeats once its list is used up)."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m longvil.vlm.testing", description=main.__doc__)
+    p.add_argument("script", help='JSON object {"GetPlan": ["reply", ...], ...}')
+    p.add_argument("--port", type=int, default=0)
+    args = p.parse_args(argv)
+    with open(args.script, encoding="utf-8") as f:
+        data = json.load(f)
+    if not isinstance(data, dict) or not all(isinstance(v, list) and v for v in data.values()):
+        p.error("the script must map roles to non-empty lists of replies")
+    last = {str(k): str(v[-1]) for k, v in data.items()}
+    script = RoleScript(
+        {str(k): [str(x) for x in v] for k, v in data.items()},
+        fallback=lambda req: last.get(req.role, Fault(500, {}, f"no reply for {req.role}")),
+    )
+    with ChatServer(script, port=args.port) as server:
+        print(f"serving {args.script} at {server.url} (Ctrl-C stops)", flush=True)
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
