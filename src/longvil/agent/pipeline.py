@@ -409,7 +409,7 @@ class Pipeline:
                 flags.append(
                     PlanFlag(r.number, r.proposed, r.source, r.segment, tv, sv, tuple(r.problems))
                 )
-            elif r.proposed is not None:
+            elif r.proposed is not None and tv is not None:
                 r.status = "verified"
         if not flags:
             return
@@ -524,6 +524,7 @@ class Pipeline:
         for (kind, group), res in zip(allowed, results, strict=True):
             numbers = [it.number for it in group]
             if isinstance(res, Exception):
+                budget.used += int(paid[kind])  # the call was made; its answer was unusable
                 if kind == "T":
                     for n in numbers:
                         temporal[n] = TemporalVerdict(
