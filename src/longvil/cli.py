@@ -60,9 +60,13 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
         metavar="PRED",
         help="prediction folder; repeat for several methods (one table row each)",
     )
-    p.add_argument("--name", action="append", help="row name for each --pred (default: folder name)")
+    p.add_argument(
+        "--name", action="append", help="row name for each --pred (default: folder name)"
+    )
     p.add_argument("--mode", choices=("strict", "official"), default="strict")
-    p.add_argument("--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
     p.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
     p.add_argument("--json", type=Path, metavar="FILE", help="write per-sample scores and summary")
     p.add_argument("--markdown", type=Path, metavar="FILE", help="write the paper-style table")
@@ -103,9 +107,86 @@ def _run_eval(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# synth
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval]
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(t) for t in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must look like 640x360, not {text!r}") from None
+    return w, h
+
+
+def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "synth",
+        help="generate a synthetic LongVILBench (tasks, ground truth, rendered videos)",
+        description=(
+            "Sample valid, physically plausible tasks in the published LongVILBench layout "
+            "(ROOT/level{L}/<id>/<id>.json) and render their demonstrations with a simulated "
+            "hand under clean and complex conditions."
+        ),
+    )
+    p.add_argument(
+        "--out", required=True, type=Path, metavar="ROOT", help="benchmark root to write"
+    )
+    p.add_argument("--tasks", required=True, type=int, metavar="N", help="number of tasks")
+    p.add_argument("--seed", required=True, type=int, metavar="S", help="random seed")
+    p.add_argument("--levels", type=_levels, default=[1, 2, 3], metavar="1,2,3")
+    p.add_argument(
+        "--max-actions",
+        type=int,
+        default=18,
+        metavar="N",
+        help="longest task (default 18; more stretches level 3 for long-horizon studies)",
+    )
+    p.add_argument("--no-render", action="store_true", help="ground truth only, no videos")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
+    p.add_argument(
+        "--size", type=_size, default=(640, 360), metavar="WxH", help="frame size (640x360)"
+    )
+    p.add_argument("--fps", type=float, default=30.0, metavar="F", help="frame rate (30)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="render processes (1)")
+    p.set_defaults(handler=_run_synth)
+
+
+def _run_synth(args: argparse.Namespace) -> int:
+    from longvil.bench.synth.generate import SynthOptions, generate
+    from longvil.bench.synth.stats import distribution_table
+
+    options = SynthOptions(
+        out=args.out,
+        tasks=args.tasks,
+        seed=args.seed,
+        levels=tuple(args.levels),
+        max_actions=args.max_actions,
+        render=not args.no_render,
+        conditions=tuple(args.condition),
+        size=args.size,
+        fps=args.fps,
+        jobs=args.jobs,
+    )
+    result = generate(options)
+    print(f"Synthetic LongVILBench: {len(result.tasks)} tasks (seed {args.seed}) in {args.out}")
+    print(distribution_table(result.tasks), end="")
+    if result.videos:
+        fps = result.frames / result.render_seconds if result.render_seconds > 0 else 0.0
+        print(
+            f"videos: {len(result.videos)} ({result.frames} frames, "
+            f"{result.render_seconds:.1f} s of rendering, {fps:.1f} frames/s per process)"
+        )
+    else:
+        print("videos: none (--no-render)")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+
+
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval, _add_synth]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,209 @@
+"""``longvil synth``: a whole synthetic benchmark — tasks, ground truth, videos, dwell files.
+
+:func:`generate` samples the tasks (:func:`~longvil.bench.synth.sampler.sample_benchmark`), renders
+each task's demonstration under the requested conditions (optionally over ``jobs`` processes), and
+writes ``ROOT/level{L}/<id>/<id>.json`` with the videos and their ``<id>_<condition>.dwells.json``
+side files beside it, and ``ROOT/synth_manifest.json`` (options and distribution).  Every random
+choice comes from the seed: the same options write the same JSON bytes.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from longvil import __version__
+from longvil.bench.dataset import find_task_files
+from longvil.bench.synth.sampler import DEFAULT_MAX_ACTIONS, SynthTask, sample_benchmark
+from longvil.bench.synth.stats import distribution
+from longvil.bench.synth.writer import dumps, dwell_name, task_dir, video_name, write_task
+from longvil.errors import ConfigError
+from longvil.io_utils import atomic_write_text
+
+log = logging.getLogger(__name__)
+
+CONDITION_INDEX = {"clean": 0, "complex": 1}
+MANIFEST = "synth_manifest.json"
+
+
+@dataclass(frozen=True)
+class SynthOptions:
+    out: Path
+    tasks: int
+    seed: int
+    levels: tuple[int, ...] = (1, 2, 3)
+    max_actions: int = DEFAULT_MAX_ACTIONS
+    render: bool = True
+    conditions: tuple[str, ...] = ("clean", "complex")
+    size: tuple[int, int] = (640, 360)
+    fps: float = 30.0
+    jobs: int = 1
+    progress: bool = True
+
+
+@dataclass
+class VideoSummary:
+    id: str
+    condition: str
+    path: str
+    n_frames: int
+    seconds: float
+    dwells: int
+
+
+@dataclass
+class SynthResult:
+    tasks: list[SynthTask]
+    json_paths: list[Path]
+    videos: list[VideoSummary] = field(default_factory=list)
+    stale: list[Path] = field(default_factory=list)
+
+    @property
+    def frames(self) -> int:
+        return sum(v.n_frames for v in self.videos)
+
+    @property
+    def render_seconds(self) -> float:
+        return sum(v.seconds for v in self.videos)
+
+
+def video_seed(seed: int, index: int, condition: str) -> int:
+    """The seed of one video (its demonstration timing, camera, light and noise)."""
+    ss = np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0xD17, index, CONDITION_INDEX[condition]])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def _render_job(
+    args: tuple[str, SynthTask, int, int, tuple[str, ...], tuple[int, int], float],
+) -> list[VideoSummary]:
+    root, task, seed, index, conditions, size, fps = args
+    from longvil.sim.video import render_video
+
+    folder = task_dir(root, task)
+    out: list[VideoSummary] = []
+    for cond in conditions:
+        path = folder / video_name(task, cond)
+        rendered = render_video(
+            task.object_list,
+            task.xy(),
+            task.drawer_open,
+            task.actions,
+            path,
+            cond,
+            video_seed(seed, index, cond),
+            size,
+            fps,
+        )
+        atomic_write_text(folder / dwell_name(task, cond), dumps(rendered.side_file(task.id)))
+        out.append(
+            VideoSummary(
+                task.id, cond, str(path), rendered.n_frames, rendered.seconds, len(rendered.dwells)
+            )
+        )
+    return out
+
+
+def _check_render_available() -> None:
+    try:
+        import imageio_ffmpeg  # noqa: F401
+
+        import longvil.sim._pybullet  # noqa: F401
+    except ImportError as exc:
+        raise ConfigError(
+            f"rendering needs {exc.name} (pip install 'longvil[sim,video]'), or pass --no-render"
+        ) from None
+
+
+def generate(options: SynthOptions) -> SynthResult:
+    """Write a synthetic benchmark under ``options.out``."""
+    if options.tasks < 1:
+        raise ConfigError("--tasks must be at least 1")
+    if options.jobs < 1:
+        raise ConfigError("--jobs must be at least 1")
+    w, h = options.size
+    if options.render:
+        if w < 16 or h < 16 or w % 2 or h % 2:
+            raise ConfigError(f"--size must be even and at least 16x16, not {w}x{h}")
+        if not options.fps > 0:
+            raise ConfigError("--fps must be positive")
+        _check_render_available()
+    root = Path(options.out)
+    if root.exists() and not root.is_dir():
+        raise ConfigError(f"--out {root} exists and is not a directory")
+    before = set(find_task_files(root)) if root.is_dir() else set()
+    tasks = sample_benchmark(options.tasks, options.seed, options.levels, options.max_actions)
+    conditions = tuple(options.conditions) if options.render else ()
+    result = SynthResult(tasks, [])
+    if options.render:
+        result.videos = _render_all(root, tasks, options, conditions)
+    for task in tasks:
+        result.json_paths.append(write_task(root, task, conditions))
+    result.stale = sorted(before - set(result.json_paths))
+    if result.stale:
+        log.warning(
+            "%s holds %d task file(s) this run did not write (e.g. %s); "
+            "they are part of the benchmark now",
+            root,
+            len(result.stale),
+            result.stale[0],
+        )
+    atomic_write_text(root / MANIFEST, dumps(manifest(options, tasks)))
+    return result
+
+
+def _render_all(
+    root: Path, tasks: Sequence[SynthTask], options: SynthOptions, conditions: tuple[str, ...]
+) -> list[VideoSummary]:
+    from tqdm import tqdm
+
+    jobs = [
+        (str(root), t, options.seed, i, conditions, options.size, options.fps)
+        for i, t in enumerate(tasks)
+    ]
+    bar = tqdm(
+        total=len(jobs) * len(conditions),
+        desc="rendering",
+        unit="video",
+        file=sys.stderr,
+        disable=not options.progress,
+    )
+    out: list[VideoSummary] = []
+    try:
+        if options.jobs == 1:
+            for job in jobs:
+                done = _render_job(job)
+                out.extend(done)
+                bar.update(len(done))
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=options.jobs, mp_context=ctx) as pool:
+                for done in pool.map(_render_job, jobs):
+                    out.extend(done)
+                    bar.update(len(done))
+    finally:
+        bar.close()
+    return out
+
+
+def manifest(options: SynthOptions, tasks: Sequence[SynthTask]) -> dict[str, Any]:
+    """How the benchmark was made (no paths, no times: reproducible bytes)."""
+    return {
+        "generator": "longvil synth",
+        "version": __version__,
+        "seed": options.seed,
+        "tasks": options.tasks,
+        "levels": list(options.levels),
+        "max_actions": options.max_actions,
+        "rendered": list(options.conditions) if options.render else [],
+        "size": list(options.size) if options.render else None,
+        "fps": options.fps if options.render else None,
+        "distribution": distribution(tasks),
+    }

@@ -1,0 +1,373 @@
+"""The physical reading of the robot language: where every body really is after each action.
+
+:class:`PhysicalWorld` runs atomic actions in step with :class:`~longvil.world.strict.StrictWorld`
+(it raises the strict world's :class:`~longvil.errors.PreconditionError` first) and adds what a
+table, a hand and real objects demand — :class:`Implausible`, also a ``PreconditionError``:
+
+* **fixtures stay put**: the bowl, the box and the drawer unit are never picked;
+* **targets are free**: a relational place puts the object 0.10 m from the reference's table
+  position (as the strict world does) only if its footprint lies inside the workspace and clears
+  every other footprint on the table by :data:`~longvil.sim.catalog.CLEARANCE` (a stack counts with
+  its widest member; the drawer with its open tray's path);
+* **containers are big enough**: ``into`` finds a spot on the container's floor where the object's
+  footprint fits beside what is already inside, and the object is not taller than the container
+  allows (the drawer must still close);
+* **stacks are stable**: ``top`` needs a flat-topped block under it, a block on it, the stack
+  standing on the table and at most :data:`~longvil.sim.catalog.MAX_STACK` high.
+
+Poses are exact and deterministic, so the demonstrator renders them and a robot can be checked
+against them; the table positions agree with the strict world's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+from longvil.domain import Action, ObjectKind, Op, Relation
+from longvil.errors import PreconditionError
+from longvil.sim.catalog import (
+    CLEARANCE,
+    MAX_STACK,
+    WORKSPACE,
+    Interior,
+    ObjectSpec,
+    spec_of,
+)
+from longvil.world.strict import RELATION_DISTANCE, StrictWorld
+
+Vec3 = tuple[float, float, float]
+Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
+
+#: Spacing of the candidate spots tried inside a container.
+_SPOT_STEP = 0.004
+
+
+class Implausible(PreconditionError):
+    """An action the strict world allows but a real table would not (occupied target, full
+    container, unstable stack, ...)."""
+
+
+@dataclass(frozen=True)
+class Effect:
+    """What one action did physically (the demonstrator animates it).
+
+    ``obj``: the picked or placed object; ``before``/``after``: its origin before and after
+    (equal for a pick); for ``open``/``close``: the drawer, its tray extension before/after and
+    the objects riding in the tray.
+    """
+
+    action: Action
+    obj: str | None
+    before: Vec3 | None
+    after: Vec3 | None
+    drawer: str | None = None
+    extension_before: float = 0.0
+    extension_after: float = 0.0
+    riders: tuple[str, ...] = ()
+
+
+def rect_at(x: float, y: float, half: tuple[float, float], pad: float = 0.0) -> Rect:
+    return (x - half[0] - pad, y - half[1] - pad, x + half[0] + pad, y + half[1] + pad)
+
+
+def rects_overlap(a: Rect, b: Rect) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def rect_inside(a: Rect, outer: Rect) -> bool:
+    return a[0] >= outer[0] and a[1] >= outer[1] and a[2] <= outer[2] and a[3] <= outer[3]
+
+
+def fits_interior(dx: float, dy: float, half: tuple[float, float], interior: Interior) -> bool:
+    """Does a footprint centred (dx, dy) from the interior's centre lie inside it?"""
+    if interior.round:
+        r = interior.hx
+        return all(
+            math.hypot(dx + sx * half[0], dy + sy * half[1]) <= r
+            for sx in (-1, 1)
+            for sy in (-1, 1)
+        )
+    return abs(dx) + half[0] <= interior.hx and abs(dy) + half[1] <= interior.hy
+
+
+def _spots(interior: Interior) -> list[tuple[float, float]]:
+    n_x = int(interior.hx / _SPOT_STEP)
+    n_y = int(interior.hy / _SPOT_STEP)
+    pts = [
+        (i * _SPOT_STEP, j * _SPOT_STEP) for i in range(-n_x, n_x + 1) for j in range(-n_y, n_y + 1)
+    ]
+    pts.sort(key=lambda p: (round(math.hypot(p[0], p[1]), 6), -p[1], p[0]))
+    return pts
+
+
+@dataclass
+class _Updates:
+    pos: dict[str, Vec3] = field(default_factory=dict)
+    spots: dict[str, tuple[float, float] | None] = field(default_factory=dict)
+    extension: dict[str, float] = field(default_factory=dict)
+
+
+def _clone_strict(world: StrictWorld) -> StrictWorld:
+    """A cheap copy of a strict world (its values are immutable)."""
+    new = StrictWorld.__new__(StrictWorld)
+    new.kinds = world.kinds
+    new.supports = dict(world.supports)
+    new.held = world.held
+    new.drawers = dict(world.drawers)
+    return new
+
+
+class PhysicalWorld:
+    """Bodies on a table, in step with a strict world.  :meth:`apply` one action at a time."""
+
+    def __init__(
+        self,
+        object_list: Iterable[str],
+        positions: Mapping[str, tuple[float, float]],
+        drawer_open: bool = False,
+    ) -> None:
+        names = list(dict.fromkeys(object_list))
+        self.specs: dict[str, ObjectSpec] = {n: spec_of(n) for n in names}
+        self.strict = StrictWorld(
+            names, positions, drawer_open, kinds={n: s.kind for n, s in self.specs.items()}
+        )
+        self.pos: dict[str, Vec3] = {}
+        for n in names:
+            x, y = positions[n]
+            self.pos[n] = (float(x), float(y), self.specs[n].rest_z)
+        self.extension: dict[str, float] = {}
+        for n, s in self.specs.items():
+            if s.drawer is not None:
+                self.extension[n] = s.drawer.travel if drawer_open else 0.0
+        #: offset of a contained object from its container's interior centre
+        self.spot: dict[str, tuple[float, float]] = {}
+
+    def copy(self) -> PhysicalWorld:
+        new = PhysicalWorld.__new__(PhysicalWorld)
+        new.specs = self.specs
+        new.strict = _clone_strict(self.strict)
+        new.pos = dict(self.pos)
+        new.extension = dict(self.extension)
+        new.spot = dict(self.spot)
+        return new
+
+    # -- queries ------------------------------------------------------------------------------
+
+    @property
+    def held(self) -> str | None:
+        return self.strict.held
+
+    def poses(self) -> dict[str, Vec3]:
+        return dict(self.pos)
+
+    def support_chain(self, name: str) -> list[str]:
+        """``name`` and what it stands on or in, down to the table."""
+        chain, cur = [name], name
+        while True:
+            s = self.strict.supports[cur]
+            if s.kind == "table" or s.ref is None or s.ref in chain:
+                return chain
+            cur = s.ref
+            chain.append(cur)
+
+    def contents(self, container: str) -> list[str]:
+        return [
+            n
+            for n, s in self.strict.supports.items()
+            if s.kind == "in" and s.ref == container and n != self.held
+        ]
+
+    def footprint(self, name: str) -> Rect:
+        """What an object standing on the table covers, with whatever stands on it."""
+        x, y, _ = self.pos[name]
+        spec = self.specs[name]
+        if spec.drawer is not None:
+            x0, y0, x1, y1 = spec.drawer.open_footprint()
+            return (x + x0, y + y0, x + x1, y + y1)
+        hx, hy = spec.footprint
+        for other in self.strict.carried_by(name):
+            if other == self.held or self.strict.supports[other].kind != "on":
+                continue
+            ohx, ohy = self.specs[other].footprint
+            hx, hy = max(hx, ohx), max(hy, ohy)
+        return rect_at(x, y, (hx, hy))
+
+    def obstacles(self, exclude: Iterable[str] = ()) -> dict[str, Rect]:
+        """Footprints of everything standing on the table (``exclude`` and the held object aside)."""
+        skip = set(exclude)
+        if self.held is not None:
+            skip.add(self.held)
+            skip |= self.strict.carried_by(self.held)
+        return {
+            n: self.footprint(n)
+            for n, s in self.strict.supports.items()
+            if s.kind == "table" and n not in skip
+        }
+
+    def is_free(self, name: str, x: float, y: float, exclude: Iterable[str] = ()) -> str | None:
+        """``None`` when ``name`` can stand at (x, y); else why not."""
+        spec = self.specs[name]
+        rect = rect_at(x, y, spec.footprint)
+        if not rect_inside(rect, WORKSPACE):
+            return f"({x:+.3f}, {y:+.3f}) is off the workspace"
+        padded = rect_at(x, y, spec.footprint, CLEARANCE)
+        for other, r in self.obstacles([name, *exclude]).items():
+            if rects_overlap(padded, r):
+                return f"({x:+.3f}, {y:+.3f}) is taken by the {other}"
+        return None
+
+    def interior_centre(self, container: str) -> Vec3:
+        """World position of a container's usable floor centre (the drawer's moves with the tray)."""
+        spec = self.specs[container]
+        assert spec.interior is not None
+        x, y, z = self.pos[container]
+        ext = self.extension.get(container, 0.0)
+        i = spec.interior
+        return (x + i.cx, y + i.cy + ext, z + i.floor_z)
+
+    def find_spot(self, container: str, obj: str) -> tuple[float, float] | None:
+        """A free spot for ``obj`` on ``container``'s floor (offset from its centre), or ``None``."""
+        interior = self.specs[container].interior
+        assert interior is not None
+        half = self.specs[obj].footprint
+        taken = [
+            rect_at(*self.spot[o], self.specs[o].footprint, 0.003)
+            for o in self.contents(container)
+            if o != obj and o in self.spot
+        ]
+        for dx, dy in _spots(interior):
+            if not fits_interior(dx, dy, half, interior):
+                continue
+            r = rect_at(dx, dy, half)
+            if not any(rects_overlap(r, t) for t in taken):
+                return (dx, dy)
+        return None
+
+    # -- actions ------------------------------------------------------------------------------
+
+    def preview(self, action: Action, index: int = 0) -> Effect:
+        """What :meth:`apply` would do, without doing it (raises the same errors)."""
+        return self._evaluate(action, index)[0]
+
+    def check(self, action: Action) -> str | None:
+        """``None`` when ``action`` can be carried out now, else the reason it cannot."""
+        try:
+            self._evaluate(action, 0)
+        except PreconditionError as exc:
+            return exc.reason
+        return None
+
+    def apply(self, action: Action, index: int = 0) -> Effect:
+        """Carry out one action; raise (and change nothing) when it is invalid or implausible."""
+        effect, strict, updates = self._evaluate(action, index)
+        self.strict = strict
+        self.pos.update(updates.pos)
+        for name, spot in updates.spots.items():
+            if spot is None:
+                self.spot.pop(name, None)
+            else:
+                self.spot[name] = spot
+        self.extension.update(updates.extension)
+        return effect
+
+    def run(self, actions: Iterable[Action]) -> list[Effect]:
+        return [self.apply(a, i) for i, a in enumerate(actions)]
+
+    def _evaluate(self, action: Action, index: int) -> tuple[Effect, StrictWorld, _Updates]:
+        trial = _clone_strict(self.strict)
+        trial.apply(action, index)  # the strict world's own preconditions first
+        if action.op is Op.PICK:
+            effect, updates = self._pick(action, index)
+        elif action.op is Op.PLACE:
+            effect, updates = self._place(action, index)
+        else:
+            effect, updates = self._drawer(action, index)
+        return effect, trial, updates
+
+    def _pick(self, action: Action, index: int) -> tuple[Effect, _Updates]:
+        obj = action.obj
+        assert obj is not None
+        spec = self.specs[obj]
+        if not spec.movable:
+            raise Implausible(f"pick({obj!r}): the {obj} is a fixture and stays where it is", index)
+        return Effect(action, obj, self.pos[obj], self.pos[obj]), _Updates()
+
+    def _place(self, action: Action, index: int) -> tuple[Effect, _Updates]:
+        ref, rel = action.obj, action.rel
+        assert ref is not None and rel is not None
+        held = self.held
+        assert held is not None
+        hspec = self.specs[held]
+        what = f"place({ref!r},{rel.value!r})"
+        before = self.pos[held]
+        spot: tuple[float, float] | None = None
+        if rel is Relation.TOP:
+            top = self.strict.stack_top(ref)
+            tspec = self.specs[top]
+            if not tspec.flat_top:
+                raise Implausible(f"{what}: nothing stays on top of the {top}", index)
+            if not hspec.stackable:
+                raise Implausible(f"{what}: the {held} does not stack", index)
+            chain = self.support_chain(top)
+            if any(self.strict.supports[c].kind == "in" for c in chain):
+                raise Implausible(f"{what}: stacks stand on the table only", index)
+            if len(chain) + 1 > MAX_STACK:
+                raise Implausible(f"{what}: a stack of {len(chain) + 1} would topple", index)
+            tx, ty, tz = self.pos[top]
+            after = (tx, ty, tz + tspec.half[2] + hspec.half[2])
+        elif rel is Relation.INTO:
+            cspec = self.specs[ref]
+            interior = cspec.interior
+            if interior is None or cspec.kind not in (ObjectKind.CONTAINER, ObjectKind.DRAWER):
+                raise Implausible(f"{what}: the {ref} is not a container", index)
+            if hspec.height > interior.max_height + 1e-9:
+                raise Implausible(f"{what}: the {held} is too tall for the {ref}", index)
+            spot = self.find_spot(ref, held)
+            if spot is None:
+                raise Implausible(f"{what}: no room left for the {held} in the {ref}", index)
+            cx, cy, cz = self.interior_centre(ref)
+            after = (cx + spot[0], cy + spot[1], cz + hspec.half[2])
+        else:
+            x, y = self.strict.table_position(ref)
+            dx, dy = rel.axis
+            x, y = x + RELATION_DISTANCE * dx, y + RELATION_DISTANCE * dy
+            why = self.is_free(held, x, y)
+            if why is not None:
+                raise Implausible(f"{what}: {why}", index)
+            after = (x, y, hspec.rest_z)
+        return Effect(action, held, before, after), _Updates({held: after}, {held: spot})
+
+    def _drawer(self, action: Action, index: int) -> tuple[Effect, _Updates]:
+        to_open = action.op is Op.OPEN
+        names = [n for n, s in self.specs.items() if s.drawer is not None]
+        name = names[0]
+        spec = self.specs[name]
+        assert spec.drawer is not None
+        verb = "open" if to_open else "close"
+        blocked = {
+            o: r
+            for o, r in self.obstacles([name]).items()
+            if rects_overlap(r, self.footprint(name))
+        }
+        if blocked:
+            raise Implausible(f"{verb}(): the {sorted(blocked)[0]} is in the drawer's way", index)
+        before = self.extension[name]
+        after = spec.drawer.travel if to_open else 0.0
+        riders = tuple(sorted(self.contents(name)))
+        moved: dict[str, Vec3] = {}
+        for r in riders:
+            x, y, z = self.pos[r]
+            moved[r] = (x, y + after - before, z)
+        effect = Effect(
+            action,
+            None,
+            None,
+            None,
+            drawer=name,
+            extension_before=before,
+            extension_after=after,
+            riders=riders,
+        )
+        return effect, _Updates(moved, {}, {n: after for n in names})

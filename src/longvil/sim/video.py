@@ -1,0 +1,126 @@
+"""One rendered demonstration video of one task, start to finish.
+
+:func:`render_video` opens its own headless PyBullet client, builds the scene and the hand, plans
+the demonstration, renders it under a condition (``clean`` / ``complex``) and writes an H.264 MP4.
+It returns the planned dwells (for keyframe recall) and what it cost.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from longvil.domain import Action
+from longvil.errors import SimulationError
+from longvil.sim._pybullet import pb
+from longvil.sim.demonstrator import Demonstration, Dwell, plan_demonstration
+from longvil.sim.hand import HandProxy
+from longvil.sim.render import (
+    DEFAULT_FPS,
+    DEFAULT_SIZE,
+    FrameRenderer,
+    RenderCondition,
+    condition_for,
+    write_mp4,
+)
+from longvil.sim.scene import build_scene
+
+
+@dataclass
+class RenderedVideo:
+    path: Path
+    condition: str
+    fps: float
+    size: tuple[int, int]
+    n_frames: int
+    dwells: list[Dwell]
+    action_spans: list[tuple[int, int]]
+    seconds: float
+    background_renders: int
+    camera: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def frames_per_second(self) -> float:
+        return self.n_frames / self.seconds if self.seconds > 0 else float("inf")
+
+    def side_file(self, task_id: str) -> dict[str, Any]:
+        """The dwell side file's content (no timings: the same task gives the same file)."""
+        return {
+            "id": task_id,
+            "condition": self.condition,
+            "video": f"./{self.path.name}",
+            "fps": self.fps,
+            "size": list(self.size),
+            "n_frames": self.n_frames,
+            "dwells": [d.to_json() for d in self.dwells],
+            "action_spans": [list(s) for s in self.action_spans],
+            "camera": self.camera,
+        }
+
+
+def _camera_json(cond: RenderCondition) -> dict[str, Any]:
+    c = cond.camera
+    return {
+        "eye": [round(v, 5) for v in c.eye],
+        "target": [round(v, 5) for v in c.target],
+        "up": [round(v, 5) for v in c.up],
+        "fov": round(c.fov, 4),
+        "mirrored": True,
+        "drift": [round(v, 5) for v in cond.drift],
+    }
+
+
+def render_video(
+    object_list: Sequence[str],
+    positions: dict[str, tuple[float, float]],
+    drawer_open: bool,
+    actions: Sequence[Action],
+    path: str | Path,
+    condition: str = "clean",
+    seed: int = 0,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    fps: float = DEFAULT_FPS,
+) -> RenderedVideo:
+    """Render and write one demonstration; everything random comes from ``seed``."""
+    rng = np.random.default_rng(seed)
+    demo_rng, cond_rng, noise_seed = (
+        np.random.default_rng(rng.integers(0, 2**63)),
+        np.random.default_rng(rng.integers(0, 2**63)),
+        int(rng.integers(0, 2**31)),
+    )
+    t0 = time.perf_counter()
+    client = pb.connect(pb.DIRECT)
+    if client < 0:  # pragma: no cover - PyBullet failure
+        raise SimulationError("cannot start a PyBullet client")
+    try:
+        demo: Demonstration = plan_demonstration(
+            object_list, positions, drawer_open, actions, demo_rng, fps
+        )
+        scene = build_scene(client, positions, drawer_open=drawer_open)
+        hand = HandProxy(client, right_handed=demo.timing.right_handed)
+        cond = condition_for(condition, cond_rng, size)
+        renderer = FrameRenderer(scene, hand, cond, seed=noise_seed)
+        try:
+            n = write_mp4(renderer.frames(demo), path, fps, size)
+        finally:
+            renderer.close()
+        bg = renderer.background_renders
+    finally:
+        pb.disconnect(client)
+    return RenderedVideo(
+        Path(path),
+        condition,
+        fps,
+        size,
+        n,
+        demo.dwells,
+        demo.action_spans,
+        time.perf_counter() - t0,
+        bg,
+        _camera_json(cond),
+    )
