@@ -141,7 +141,7 @@ _DRAWER = DrawerGeometry(
     travel=0.12,
     handle_half=(0.032, 0.007, 0.006),
     handle_offset=(0.0, 0.087, 0.0),
-    interior=Interior(hx=0.078, hy=0.05, floor_z=-0.033, max_height=0.06, cy=0.018),
+    interior=Interior(hx=0.078, hy=0.05, floor_z=-0.033, max_height=0.055, cy=0.018),
 )
 
 SPECS: dict[str, ObjectSpec] = {
@@ -170,7 +170,7 @@ SPECS: dict[str, ObjectSpec] = {
         ObjectSpec(
             "white bowl", ObjectKind.CONTAINER, Shape.BOWL, (0.97, 0.97, 0.96, 1.0), _BOWL_HALF, 0.15,
             movable=False,
-            interior=Interior(hx=0.056, hy=0.056, floor_z=-0.019, max_height=0.08, round=True),
+            interior=Interior(hx=0.055, hy=0.055, floor_z=-0.019, max_height=0.08, round=True),
         ),
         ObjectSpec(
             "blue box", ObjectKind.CONTAINER, Shape.BOX, (0.12, 0.42, 0.85, 1.0), _BOX_HALF, 0.2,
@@ -181,13 +181,13 @@ SPECS: dict[str, ObjectSpec] = {
             ),
         ),
         ObjectSpec(
-            "drawer", ObjectKind.DRAWER, Shape.DRAWER, (0.38, 0.25, 0.15, 1.0), _DRAWER.carcass_half,
+            "drawer", ObjectKind.DRAWER, Shape.DRAWER, (0.45, 0.24, 0.04, 1.0), _DRAWER.carcass_half,
             2.0, movable=False, interior=_DRAWER.interior, drawer=_DRAWER,
             accent=(0.16, 0.16, 0.17, 1.0),
         ),
         ObjectSpec(
             "banana", ObjectKind.VEGETABLE, Shape.BANANA, (0.96, 0.83, 0.22, 1.0),
-            (0.062, 0.026, 0.017), 0.08, accent=(0.35, 0.26, 0.12, 1.0),
+            (0.062, 0.026, 0.017), 0.08, accent=(0.3, 0.3, 0.1, 1.0),
         ),
         ObjectSpec(
             "carrot", ObjectKind.VEGETABLE, Shape.CARROT, (0.98, 0.45, 0.08, 1.0),
@@ -211,6 +211,9 @@ SPECS: dict[str, ObjectSpec] = {
         ),
     )
 }  # fmt: skip
+
+# Colours keep clear of skin chromaticity (r−g > 0.035, 0.26 ≤ g ≤ 0.37, b ≥ 0.10 of R+G+B): the
+# hand is found by its colour.  Hence the drawer's walnut stain is saturated (b < 0.06).
 
 #: The published name ``box`` is the blue box.
 ALIASES: dict[str, str] = {"box": "blue box"}

@@ -98,7 +98,9 @@ def _spots(interior: Interior) -> list[tuple[float, float]]:
     pts = [
         (i * _SPOT_STEP, j * _SPOT_STEP) for i in range(-n_x, n_x + 1) for j in range(-n_y, n_y + 1)
     ]
-    pts.sort(key=lambda p: (round(math.hypot(p[0], p[1]), 6), -p[1], p[0]))
+    # Against the wall first, the far side (−y, best seen over the near wall) first: packing
+    # outwards leaves room for more, as a person filling a box does.
+    pts.sort(key=lambda p: (-round(math.hypot(p[0], p[1]), 3), p[1], p[0]))
     return pts
 
 

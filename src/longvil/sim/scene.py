@@ -29,7 +29,7 @@ from longvil.sim.catalog import (
     spec_of,
 )
 from longvil.sim.meshes import Mesh
-from longvil.sim.shapes import Collider, body_model, bowl_wall_angles, drawer_model
+from longvil.sim.shapes import Collider, body_model, bowl_wall_orientations, drawer_model
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -152,8 +152,9 @@ def _primitive_visual(client: int, prim: Collider, rgba: Sequence[float]) -> int
 
 
 def _collision(
-    client: int, colliders: Sequence[Collider], yaws: Sequence[float] | None = None
+    client: int, colliders: Sequence[Collider], eulers: Sequence[Vec3] | None = None
 ) -> int:
+    """One collision shape; ``eulers`` orient the compound's parts after the first."""
     if len(colliders) == 1:
         c = colliders[0]
         if c.kind == "hull":
@@ -189,10 +190,10 @@ def _collision(
         radii.append(c.radius)
         lengths.append(c.length)
         poss.append(list(c.pos))
-        yaw = 0.0
-        if yaws is not None and i > 0:
-            yaw = yaws[i - 1]
-        orns.append(list(pb.getQuaternionFromEuler([0.0, 0.0, yaw])))
+        euler: Vec3 = (0.0, 0.0, 0.0)
+        if eulers is not None and i > 0:
+            euler = eulers[i - 1]
+        orns.append(list(pb.getQuaternionFromEuler(list(euler))))
     return int(
         pb.createCollisionShapeArray(
             shapeTypes=types,
@@ -223,8 +224,8 @@ def create_body(client: int, spec: ObjectSpec, position: Sequence[float]) -> int
         vis = _primitive_visual(client, model.primitive, spec.rgba)
     else:
         vis = _visual(client, model.visual, spec.rgba)
-    yaws = bowl_wall_angles(model) if spec.shape is Shape.BOWL else None
-    col = _collision(client, model.colliders, yaws)
+    eulers = bowl_wall_orientations(model, spec) if spec.shape is Shape.BOWL else None
+    col = _collision(client, model.colliders, eulers)
     if model.accent is None or spec.accent is None:
         body = pb.createMultiBody(spec.mass, col, vis, list(position), physicsClientId=client)
     else:

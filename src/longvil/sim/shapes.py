@@ -101,58 +101,87 @@ def body_model(spec: ObjectSpec) -> BodyModel:
         return _bowl(spec)
     if shape is Shape.BOX:
         return _open_box(spec)
-    if shape is Shape.BANANA:
-        return _banana(spec)
-    if shape is Shape.CARROT:
-        return _carrot(spec)
-    if shape is Shape.CHILI:
-        return _chili(spec)
-    if shape is Shape.CORN:
-        return _corn(spec)
-    if shape is Shape.EGGPLANT:
-        return _eggplant(spec)
-    if shape is Shape.TOMATO:
-        return _tomato(spec)
+    vegetables = {
+        Shape.BANANA: _banana,
+        Shape.CARROT: _carrot,
+        Shape.CHILI: _chili,
+        Shape.CORN: _corn,
+        Shape.EGGPLANT: _eggplant,
+        Shape.TOMATO: _tomato,
+    }
+    if shape in vegetables:
+        return _fit(vegetables[shape](spec), spec.half)
     raise ValueError(f"no body model for shape {shape}")  # pragma: no cover - drawer handled apart
+
+
+def _fit(model: BodyModel, half: Vec3) -> BodyModel:
+    """Centre and scale a model so that its bounding box (accent included) is exactly ``half``:
+    the catalog's sizes are then the rendered and the colliding sizes."""
+    parts = [model.visual] + ([model.accent] if model.accent is not None else [])
+    lo = [min(p.bounds()[0][i] for p in parts) for i in range(3)]
+    hi = [max(p.bounds()[1][i] for p in parts) for i in range(3)]
+    centre = [(a + b) / 2 for a, b in zip(lo, hi, strict=True)]
+    scale = [h / max((b - a) / 2, 1e-9) for h, a, b in zip(half, lo, hi, strict=True)]
+
+    def fit(mesh: Mesh) -> Mesh:
+        out = Mesh(indices=list(mesh.indices))
+        for v, n in zip(mesh.vertices, mesh.normals, strict=True):
+            out.vertices.append([(v[i] - centre[i]) * scale[i] for i in range(3)])
+            nn = [n[i] / scale[i] for i in range(3)]
+            norm = math.sqrt(sum(c * c for c in nn)) or 1.0
+            out.normals.append([c / norm for c in nn])
+        return out
+
+    visual = fit(model.visual)
+    accent = fit(model.accent) if model.accent is not None else None
+    return BodyModel(visual, [_hull(visual)], accent=accent)
 
 
 # -- containers -------------------------------------------------------------------------------
 
 
 def _bowl(spec: ObjectSpec) -> BodyModel:
+    """A bowl with a flat floor as wide as its usable interior and walls flaring to the rim;
+    colliders: a floor disc and a ring of wall slabs tilted like the wall."""
     r_rim, _, hz = spec.half
-    r_base, wall, floor = 0.045, 0.005, 0.006
+    assert spec.interior is not None
+    wall, floor = 0.005, 0.006
+    r_base = spec.interior.hx + wall + 0.001
     profile = [
         (0.0, -hz),
         (r_base, -hz),
-        (r_base + 0.3 * (r_rim - r_base), -hz + 0.45 * 2 * hz),
+        (r_base + 0.45 * (r_rim - r_base), -hz + 0.55 * 2 * hz),
         (r_rim, hz),
         (r_rim - wall, hz),
-        (r_rim - wall - 0.3 * (r_rim - r_base), -hz + 0.5 * 2 * hz),
+        (r_base - wall + 0.45 * (r_rim - r_base), -hz + 0.58 * 2 * hz),
         (r_base - wall, -hz + floor),
         (0.0, -hz + floor),
     ]
     mesh = lathe(profile, 28)
     cols = [Collider("cylinder", pos=(0.0, 0.0, -hz + floor / 2), radius=r_base, length=floor)]
-    n = 14
-    r_mid = (r_rim + r_base) / 2 - wall / 2
-    seg = 2 * math.pi * r_mid / n
+    n = 16
+    r_c = (r_rim + r_base) / 2 - wall / 2
+    slant = math.hypot(r_rim - r_base, 2 * hz)
+    seg = 2 * math.pi * r_rim / n
     for k in range(n):
         th = 2 * math.pi * k / n
         cols.append(
             Collider(
                 "box",
-                pos=(r_mid * math.cos(th), r_mid * math.sin(th), 0.0),
-                half=(seg / 2 * 1.15, wall, hz),
+                pos=(r_c * math.cos(th), r_c * math.sin(th), 0.0),
+                half=(seg / 2 * 1.1, wall / 2, slant / 2),
             )
         )
-    # Wall boxes are stored axis-aligned; the scene rotates box k by its angle (see scene.py).
     return BodyModel(mesh, cols)
 
 
-def bowl_wall_angles(model: BodyModel) -> list[float]:
-    """The yaw of each wall box of a bowl model (the first collider is the floor)."""
-    return [math.atan2(c.pos[1], c.pos[0]) + math.pi / 2 for c in model.colliders[1:]]
+def bowl_wall_orientations(model: BodyModel, spec: ObjectSpec) -> list[Vec3]:
+    """Euler angles (roll, pitch, yaw) of each wall slab of a bowl model (after the floor)."""
+    r_rim, _, hz = spec.half
+    assert spec.interior is not None
+    r_base = spec.interior.hx + 0.005 + 0.001
+    tilt = math.atan2(r_rim - r_base, 2 * hz)
+    return [(tilt, 0.0, math.atan2(c.pos[1], c.pos[0]) + math.pi / 2) for c in model.colliders[1:]]
 
 
 def _open_box(spec: ObjectSpec) -> BodyModel:
