@@ -95,12 +95,13 @@ def main(argv: list[str] | None = None) -> int:
         frames = demo.frames[mid : mid + args.naive_frames]
         rend = FrameRenderer(scene, hand, cond)
         t0 = time.perf_counter()
+        n = demo.n_frames - 1
         for i, st in enumerate(frames):
-            rend.compose(st, cond.camera_at(i / len(frames)))
+            rend.compose(st, cond.camera_at((mid + i) / n))
         layered = time.perf_counter() - t0
         t0 = time.perf_counter()
         for i, st in enumerate(frames):
-            rend.render_full(st, cond.camera_at(i / len(frames)))
+            rend.render_full(st, cond.camera_at((mid + i) / n))
         full = time.perf_counter() - t0
         rend.close()
         print(

@@ -139,7 +139,9 @@ def generate(options: SynthOptions) -> SynthResult:
     if root.exists() and not root.is_dir():
         raise ConfigError(f"--out {root} exists and is not a directory")
     before = set(find_task_files(root)) if root.is_dir() else set()
-    tasks = sample_benchmark(options.tasks, options.seed, options.levels, options.max_actions)
+    tasks = sample_benchmark(
+        options.tasks, options.seed, options.levels, options.max_actions, options.progress
+    )
     conditions = tuple(options.conditions) if options.render else ()
     result = SynthResult(tasks, [])
     if options.render:

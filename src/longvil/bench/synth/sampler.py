@@ -18,6 +18,7 @@ A task is drawn in three moves, all from one seeded generator:
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -459,6 +460,7 @@ def sample_benchmark(
     seed: int,
     levels: Sequence[int] = (1, 2, 3),
     max_actions: int = DEFAULT_MAX_ACTIONS,
+    progress: bool = False,
 ) -> list[SynthTask]:
     """``n_tasks`` tasks with published-style ids ``level{L}_{n}_{class}_{k}``.
 
@@ -469,7 +471,12 @@ def sample_benchmark(
         level_range(level, max_actions)
     tasks: list[SynthTask] = []
     counters: dict[tuple[int, int, str], int] = {}
-    for index, (level, task_class) in enumerate(task_plan(n_tasks, levels)):
+    plan = task_plan(n_tasks, levels)
+    from tqdm import tqdm
+
+    for index, (level, task_class) in enumerate(
+        tqdm(plan, desc="sampling tasks", unit="task", file=sys.stderr, disable=not progress)
+    ):
         task = sample_task(task_rng(seed, index), level, task_class, max_actions=max_actions)
         key = (level, task.horizon, task_class)
         counters[key] = counters.get(key, 0) + 1
