@@ -467,8 +467,20 @@ class FrameRenderer:
 # Video files
 
 
+#: MP4 ``comment`` tag of every synthetic video: a hand tracker may key on it (MediaPipe finds the
+#: proxy hand only now and then; the skin tracker finds it everywhere).
+SYNTH_COMMENT = "longvil synth: rendered hand-and-forearm proxy; track it with --hands skin"
+
+
+_X264 = ["-crf", "20", "-preset", "veryfast", "-movflags", "+faststart"]
+
+
 def write_mp4(
-    frames: Iterator[NDArray[np.uint8]], path: str | Path, fps: float, size: tuple[int, int]
+    frames: Iterator[NDArray[np.uint8]],
+    path: str | Path,
+    fps: float,
+    size: tuple[int, int],
+    comment: str = SYNTH_COMMENT,
 ) -> int:
     """Encode RGB frames as H.264 (yuv420p) MP4; returns the number of frames written."""
     import imageio_ffmpeg
@@ -488,7 +500,7 @@ def write_mp4(
         quality=None,
         bitrate=None,
         macro_block_size=2,
-        output_params=["-crf", "20", "-preset", "veryfast", "-movflags", "+faststart"],
+        output_params=[*_X264, "-metadata", f"comment={comment}"],
         ffmpeg_log_level="error",
     )
     writer.send(None)
