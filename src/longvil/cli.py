@@ -60,9 +60,13 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
         metavar="PRED",
         help="prediction folder; repeat for several methods (one table row each)",
     )
-    p.add_argument("--name", action="append", help="row name for each --pred (default: folder name)")
+    p.add_argument(
+        "--name", action="append", help="row name for each --pred (default: folder name)"
+    )
     p.add_argument("--mode", choices=("strict", "official"), default="strict")
-    p.add_argument("--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all")
+    p.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
     p.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
     p.add_argument("--json", type=Path, metavar="FILE", help="write per-sample scores and summary")
     p.add_argument("--markdown", type=Path, metavar="FILE", help="write the paper-style table")
@@ -103,9 +107,130 @@ def _run_eval(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# keyframes
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval]
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a positive whole number, not {text!r}"
+        ) from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, not {text!r}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}") from None
+    if not v > 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}")
+    return v
+
+
+def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "keyframes",
+        help="keyframes of a demonstration video from its hand motion",
+        description=(
+            "Track the hands through VIDEO (a video file or a folder of numbered frames), take the "
+            "minima of their smoothed speed as keyframes, complete long gaps, and write "
+            "keyframes.json, keyframelist.json, frames_with_hand.json, speed_plot.png and "
+            "contact_sheet.png into DIR."
+        ),
+    )
+    p.add_argument("video", type=Path, metavar="VIDEO")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--hands",
+        choices=("auto", "mediapipe", "skin"),
+        default="auto",
+        help="hand tracker (default auto)",
+    )
+    delta = p.add_mutually_exclusive_group()
+    delta.add_argument(
+        "--delta", type=_positive_float, metavar="SECONDS", help="completion gap Δ in seconds"
+    )
+    delta.add_argument(
+        "--delta-frames", type=_positive_int, metavar="N", help="completion gap Δ in frames"
+    )
+    p.add_argument(
+        "--no-completion", action="store_true", help="keyframes from the speed minima only"
+    )
+    p.add_argument(
+        "--condition",
+        choices=("clean", "complex"),
+        default="clean",
+        help="default Δ: 100 frames at 30 fps for clean, 50 for complex",
+    )
+    p.add_argument(
+        "--completion",
+        choices=("paper", "upstream"),
+        default="paper",
+        help="completion rule (default paper)",
+    )
+    p.add_argument(
+        "--max-side",
+        type=_positive_int,
+        metavar="N",
+        help="downscale frames to this longest side before tracking",
+    )
+    p.add_argument(
+        "--detect-every",
+        type=_positive_int,
+        metavar="K",
+        help="MediaPipe: look for new hands every K frames (default 2; 1 = stock MediaPipe)",
+    )
+    p.add_argument(
+        "--fps", type=_positive_float, help="frame rate of a folder of frames (default 30)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_run_keyframes)
+
+
+def _run_keyframes(args: argparse.Namespace) -> int:
+    from longvil.video.io import open_video
+    from longvil.video.keyframes import KeyframeParams, extract_keyframes, write_keyframe_outputs
+
+    params = KeyframeParams(
+        completion="none" if args.no_completion else args.completion,
+        delta_s=args.delta,
+        delta_frames=args.delta_frames,
+        condition=args.condition,
+    )
+    options = {"max_side": args.max_side, "detect_every": args.detect_every}
+    if args.hands == "skin":
+        options.pop("detect_every")
+    with open_video(args.video, fps=args.fps) as video:
+        result = extract_keyframes(
+            video, args.hands, params, progress=not args.no_progress, tracker_options=options
+        )
+        paths = write_keyframe_outputs(result, video, args.out)
+    rng = result.tracks.hand_frame_range
+    seen = f"frames {rng[0]}..{rng[1]}" if rng else "no frame"
+    print(
+        f"{args.video}: {result.frame_count} frames at {result.fps:g} fps; "
+        f"tracker {result.tracks.tracker}: hand on {len(result.frames_with_hand)} frames ({seen})"
+    )
+    print(f"keyframes ({len(result.keyframes)}): {result.keyframes}")
+    if params.completion != "none":
+        print(
+            f"completion ({params.completion}, Δ = {result.delta_frames} frames) added: {result.added}"
+        )
+        print(f"final ({len(result.final)}): {result.final}")
+    for name in ("keyframes", "keyframelist", "frames_with_hand", "speed_plot", "contact_sheet"):
+        print(f"wrote {paths[name]}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+
+
+COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [_add_eval, _add_keyframes]
 
 
 def build_parser() -> argparse.ArgumentParser:
