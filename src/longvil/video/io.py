@@ -159,9 +159,9 @@ class _CaptureReader(VideoReader):
         i = self._check_index(index)
         if self._last is not None and self._last[0] == i:
             return self._last[1]
-        cap = self._require_open()
         if not self._next <= i <= self._next + _FORWARD_READ_LIMIT:
             self._seek(i)
+        cap = self._require_open()
         while self._next < i:
             if not cap.grab():
                 raise self._short(i)
@@ -175,13 +175,13 @@ class _CaptureReader(VideoReader):
         return rgb
 
     def __iter__(self) -> Iterator[Frame]:
-        cap = self._require_open()
         i = 0
         if self._last is not None and self._last[0] == 0 and self._next == 1:
             yield self._last[1]
             i = 1
         else:
             self._seek(0)
+        cap = self._require_open()
         while True:
             ok, bgr = cap.read()
             if not ok or bgr is None:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from longvil.errors import ConfigError
+from longvil.errors import ConfigError, VideoError
 from longvil.video.hands import HandTrack, HandTracks, frames_with_any_hand
 from longvil.video.io import VideoReader, resize_max_side
 from longvil.video.native_log import quiet_native_stderr
@@ -123,6 +123,8 @@ class MediaPipeTracker:
             finally:
                 engine.close()
         n = len(rows)
+        if n == 0:
+            raise VideoError(f"{video.path}: no frame could be decoded")
         hands: dict[str, HandTrack] = {}
         for label in labels:
             arr = np.full((n, 4), math.nan)

@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from longvil.errors import ConfigError
+from longvil.errors import ConfigError, VideoError
 from longvil.video.hands import HandTrack, HandTracks, frames_with_any_hand
 from longvil.video.io import VideoReader, resize_max_side
 
@@ -41,7 +41,10 @@ log = logging.getLogger(__name__)
 
 LABEL = "hand"
 _MIN_FRAMES_FOR_BACKGROUND = 10  # fewer frames cannot tell a static surface from a resting hand
-_SAMPLES = 40  # frames used for the background and the colour model
+_SAMPLES = 40  # frames used for the colour model and the noise level
+_BACKGROUND_WINDOW_S = 3.0  # a frame's background: the median of the frames within this of it
+_BACKGROUND_SAMPLES = 15  # ... taking this many of them
+_BACKGROUND_CACHE = 128  # backgrounds kept (one per half second of video)
 _MIN_MODEL_PIXELS = 60
 _MAHALANOBIS2 = 3.5**2
 _MIN_STD = 0.012  # chromaticity; keeps the fitted gate from collapsing on a flat-shaded render
@@ -76,7 +79,9 @@ SKIN_LOCUS = _Locus(
     min_sum=100, min_r_minus_g=0.035, g_low=0.26, g_high=0.37, min_b=0.10, max_r=0.62
 )
 # Where a hand may wander under coloured light; only ever used together with the fitted model.
-LOOSE_LOCUS = _Locus(min_sum=60, min_r_minus_g=0.0, g_low=0.22, g_high=0.40, min_b=0.06, max_r=0.70)
+LOOSE_LOCUS = _Locus(
+    min_sum=60, min_r_minus_g=0.015, g_low=0.22, g_high=0.40, min_b=0.06, max_r=0.70
+)
 
 
 class SkinTracker:
@@ -125,10 +130,12 @@ class SkinTracker:
             sizes.append((frame.shape[1], frame.shape[0]))
             small.append(np.ascontiguousarray(resize_max_side(frame, side)))
         n = len(small)
+        if n == 0:
+            raise VideoError(f"{video.path}: no frame could be decoded")
         h, w = small[0].shape[:2]
         full_w, full_h = sizes[0]
-        seg = _Segmenter(small, self.min_area_fraction, self.static_fraction)
-        blobs = [seg.locate(frame) for frame in small]
+        seg = _Segmenter(small, video.fps, self.min_area_fraction, self.static_fraction)
+        blobs = [seg.locate(i) for i in range(n)]
         del small
         entry = _entry_side(blobs, w, h)
         positions = np.full((n, 2), math.nan)
@@ -182,36 +189,49 @@ def _chromaticity(rgb: NDArray[Any]) -> tuple[NDArray[Any], NDArray[Any], NDArra
 
 
 class _Segmenter:
-    """The per-video colour model and background, and the per-frame blob search."""
+    """The per-video colour model and backgrounds, and the per-frame blob search.
+
+    The background of frame ``t`` is the per-pixel median of frames within ``±window`` of it
+    (a slowly drifting camera stays aligned with it; a hand that moves on does not enter it),
+    scaled by the frame's overall brightness relative to it (a light that dims or brightens).
+    """
 
     def __init__(
-        self, frames: list[NDArray[Any]], min_area_fraction: float, static_fraction: float
+        self,
+        frames: list[NDArray[Any]],
+        fps: float,
+        min_area_fraction: float,
+        static_fraction: float,
     ) -> None:
+        self.frames = frames
         n = len(frames)
         h, w = frames[0].shape[:2]
         self.min_area = max(12, round(min_area_fraction * h * w))
-        picks = np.unique(np.linspace(0, n - 1, min(n, _SAMPLES)).round().astype(int))
-        samples = [frames[i] for i in picks]
         self.use_background = n >= _MIN_FRAMES_FOR_BACKGROUND
-        self.background: NDArray[Any] | None = None
+        self.window = max(5, round(_BACKGROUND_WINDOW_S * fps))
+        self.block = max(1, round(fps / 2))
+        self._backgrounds: dict[int, NDArray[Any]] = {}
+        picks = np.unique(np.linspace(0, n - 1, min(n, _SAMPLES)).round().astype(int))
         self.fg_threshold = 0
         if self.use_background:
-            self.background = np.median(np.stack(samples), axis=0).astype(np.int16)
-            diffs = [self._difference(f) for f in samples]
+            diffs = [self._raw_difference(int(i)) for i in picks]
             self.fg_threshold = int(max(25.0, 3.0 * float(np.median(np.stack(diffs)))))
         self.mean: NDArray[Any] | None = None
         self.inv_cov: NDArray[Any] | None = None
         self.std: NDArray[Any] | None = None
-        self._fit_model(samples)
+        self._fit_model([int(i) for i in picks])
         self.static: NDArray[Any] | None = None
         if self.use_background:
-            freq = np.mean([self.gate(f) for f in samples], axis=0)
+            freq = np.mean([self.gate(frames[i]) for i in picks], axis=0)
             self.static = freq >= static_fraction
         self._open = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
     def describe(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"background": self.use_background, "fg_threshold": self.fg_threshold}
+        out: dict[str, Any] = {
+            "background": f"median of ±{self.window} frames" if self.use_background else None,
+            "fg_threshold": self.fg_threshold,
+        }
         if self.mean is not None and self.std is not None:
             out["skin_model"] = {
                 "r_g_mean": [round(float(v), 4) for v in self.mean],
@@ -223,19 +243,44 @@ class _Segmenter:
             out["static_skin_fraction"] = round(float(self.static.mean()), 4)
         return out
 
-    def _difference(self, frame: NDArray[Any]) -> NDArray[Any]:
-        assert self.background is not None
-        return np.asarray(np.abs(frame.astype(np.int16) - self.background).max(axis=2))
+    def _background(self, index: int) -> NDArray[Any]:
+        b = index // self.block
+        bg = self._backgrounds.get(b)
+        if bg is None:
+            n = len(self.frames)
+            centre = min(n - 1, b * self.block + self.block // 2)
+            lo, hi = max(0, centre - self.window), min(n, centre + self.window + 1)
+            step = max(1, (hi - lo) // _BACKGROUND_SAMPLES)
+            stack = np.stack(self.frames[lo:hi:step])
+            k = (len(stack) - 1) // 2  # the lower median: one partition, no averaging
+            bg = np.partition(stack, k, axis=0)[k]
+            if len(self._backgrounds) >= _BACKGROUND_CACHE:
+                self._backgrounds.pop(next(iter(self._backgrounds)))
+            self._backgrounds[b] = bg
+        return bg
 
-    def _fit_model(self, samples: list[NDArray[Any]]) -> None:
+    def _raw_difference(self, index: int) -> NDArray[Any]:
+        """Largest per-channel difference from the background, after matching its brightness."""
+        frame = self.frames[index].astype(np.float32)
+        bg = self._background(index).astype(np.float32)
+        sub = (slice(None, None, 4), slice(None, None, 4))
+        ratio = frame[sub].reshape(-1, 3) / np.maximum(bg[sub].reshape(-1, 3), 8.0)
+        gain = np.clip(np.median(ratio, axis=0), 0.25, 4.0)
+        return np.asarray(np.abs(frame - bg * gain[None, None, :]).max(axis=2))
+
+    def moving(self, index: int) -> NDArray[Any]:
+        return np.asarray(self._raw_difference(index) > self.fg_threshold)
+
+    def _fit_model(self, picks: list[int]) -> None:
         rs: list[NDArray[Any]] = []
         gs: list[NDArray[Any]] = []
         seeds: list[NDArray[Any]] = []
-        for f in samples:
-            r, g, s = _chromaticity(f)
+        for i in picks:
+            r, g, s = _chromaticity(self.frames[i])
             cand = LOOSE_LOCUS.contains(r, g, s)
-            if self.use_background:
-                cand &= self._difference(f) > self.fg_threshold
+            if not self.use_background:
+                return  # nothing tells the hand from the scene: keep the fixed locus
+            cand &= self.moving(i)
             rs.append(r[cand])
             gs.append(g[cand])
             seeds.append(SKIN_LOCUS.contains(r[cand], g[cand], s[cand]))
@@ -273,11 +318,11 @@ class _Segmenter:
         d2 = a * dr * dr + 2 * b * dr * dg + c * dg * dg
         return np.asarray((d2 <= _MAHALANOBIS2) & LOOSE_LOCUS.contains(r, g, s))
 
-    def locate(self, frame: NDArray[Any]) -> _Blob | None:
-        """The largest skin blob of ``frame`` (working-size pixels), or None."""
-        mask = self.gate(frame)
+    def locate(self, index: int) -> _Blob | None:
+        """The largest skin blob of frame ``index`` (working-size pixels), or None."""
+        mask = self.gate(self.frames[index])
         if self.static is not None:
-            mask &= ~self.static | (self._difference(frame) > self.fg_threshold)
+            mask &= ~self.static | self.moving(index)
         m = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, self._open)
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, self._close)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
@@ -341,14 +386,15 @@ def _entry_side(blobs: list[_Blob | None], w: int, h: int) -> str | None:
 
 
 def _hand_point(blob: _Blob, entry: str | None, w: int, h: int) -> tuple[float, float]:
-    """The centroid of an arm blob's distal end — the part farther than ``d_max - 1.5 w`` from
-    its end on the entry side — or of the whole blob when it is compact (a hand alone)."""
+    """The centroid of the blob's distal end: the pixels farther than ``d_max - 1.5 w`` from where
+    it enters (its extreme towards the entry border), ``w`` its mean width.  For a compact blob
+    (a hand alone) that is every pixel, so the point moves continuously from "hand at the end of
+    an arm" to "hand alone".  Without an entry side (no arm in the video): the centroid."""
     fx = blob.xs.astype(np.float64)
     fy = blob.ys.astype(np.float64)
-    length, width = blob.extent()
-    if entry is None or length < _ELONGATION * width:
+    if entry is None:
         return float(fx.mean()), float(fy.mean())
-    # The pixels within half a width of the blob's extreme towards the entry border: where it enters.
+    _, width = blob.extent()
     depth = {"top": fy, "bottom": (h - 1) - fy, "left": fx, "right": (w - 1) - fx}[entry]
     near = depth <= depth.min() + max(1.0, 0.5 * width)
     ex, ey = fx[near].mean(), fy[near].mean()
