@@ -71,7 +71,7 @@ def test_iterating_twice_gives_the_same_frames(blob_video: Path) -> None:
 
 @pytest.mark.parametrize("index", [-1, 155, 10_000, 2.5])
 def test_out_of_range_is_a_video_error(blob_video: Path, index: float) -> None:
-    with open_video(blob_video) as v, pytest.raises(VideoError, match="out of range|integer"):
+    with open_video(blob_video) as v, pytest.raises(VideoError, match=r"out of range|integer"):
         v.read(index)  # type: ignore[arg-type]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -92,7 +93,7 @@ def test_union_of_both_hands_with_minimum_separation_per_hand() -> None:
     )
     assert set(res.minima) == {"Left", "Right"}
     for mins in res.minima.values():
-        assert all(j - i >= 15 for i, j in zip(mins, mins[1:], strict=False))
+        assert all(j - i >= 15 for i, j in itertools.pairwise(mins))
     assert set(res.keyframes) == {0, n - 1} | set(res.minima["Left"]) | set(res.minima["Right"])
 
 
@@ -224,6 +225,6 @@ def test_keyframe_invariants(tracks: HandTracks, completion: str, cond: str) -> 
     assert len(res.added) <= 2 * max(len(res.keyframes) - 1, 0)
     gap = KeyframeParams().separation_frames(tracks.fps)
     for mins in res.minima.values():
-        assert all(j - i >= gap for i, j in zip(mins, mins[1:], strict=False))
+        assert all(j - i >= gap for i, j in itertools.pairwise(mins))
     if completion == "none":
         assert res.added == [] and res.final == res.keyframes
