@@ -228,3 +228,27 @@ def test_keyframe_invariants(tracks: HandTracks, completion: str, cond: str) -> 
         assert all(j - i >= gap for i, j in itertools.pairwise(mins))
     if completion == "none":
         assert res.added == [] and res.final == res.keyframes
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    values=st.lists(st.floats(0, 100, allow_nan=False), min_size=2, max_size=120),
+    sigma=st.sampled_from([0.7, 2.5, 5.0, 10.0, 25.0]),
+)
+def test_smoothing_equals_scipy_gaussian_filter(values: list[float], sigma: float) -> None:
+    from scipy.ndimage import gaussian_filter1d
+
+    from longvil.video.keyframes import smooth
+
+    expected = gaussian_filter1d(np.asarray(values), sigma, mode="reflect")
+    assert np.allclose(smooth(np.asarray(values), sigma), expected, atol=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(values=st.lists(st.integers(0, 6), max_size=60))  # small integers: many plateaus
+def test_local_minima_equal_scipy_find_peaks(values: list[int]) -> None:
+    from scipy.signal import find_peaks
+
+    x = np.asarray(values, dtype=float)
+    expected = find_peaks(-x)[0].tolist() if len(x) else []
+    assert local_minima(x) == expected

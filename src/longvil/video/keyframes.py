@@ -165,24 +165,50 @@ def fill_gaps(values: NDArray[Any]) -> NDArray[Any] | None:
     return v
 
 
-def smooth(values: NDArray[Any], sigma_frames: float) -> NDArray[Any]:
-    if sigma_frames <= 0 or len(values) < 2:
-        return np.asarray(values, dtype=float).copy()
-    from scipy.ndimage import gaussian_filter1d
+def smooth(values: NDArray[Any], sigma_frames: float, truncate: float = 4.0) -> NDArray[Any]:
+    """Gaussian smoothing with mirror-reflected ends (``d c b a | a b c d | d c b a``).
 
-    return np.asarray(
-        gaussian_filter1d(np.asarray(values, dtype=float), sigma_frames, mode="reflect")
-    )
+    The same numbers as ``scipy.ndimage.gaussian_filter1d(values, sigma, mode="reflect")`` (the
+    tests check it), without importing SciPy's ndimage, which would cost the command line more
+    than all the arithmetic here.
+    """
+    v = np.asarray(values, dtype=float)
+    if sigma_frames <= 0 or len(v) < 2:
+        return v.copy()
+    radius = int(truncate * sigma_frames + 0.5)
+    x = np.arange(-radius, radius + 1, dtype=float)
+    kernel = np.exp(-0.5 * (x / sigma_frames) ** 2)
+    kernel /= kernel.sum()
+    padded = _reflect_pad(v, radius)
+    return np.asarray(np.convolve(padded, kernel[::-1], mode="valid"))
+
+
+def _reflect_pad(v: NDArray[Any], radius: int) -> NDArray[Any]:
+    # Repeated mirroring, as SciPy does, also when the pad is longer than the signal.
+    period = np.concatenate([v, v[::-1]])
+    idx = np.arange(-radius, len(v) + radius) % len(period)
+    return np.asarray(period[idx])
 
 
 def local_minima(values: NDArray[Any]) -> list[int]:
-    """Indices of strict local minima (a flat bottom counts once, at its middle, left-rounded)."""
-    if len(values) < 3:
-        return []
-    from scipy.signal import find_peaks
-
-    peaks, _ = find_peaks(-np.asarray(values, dtype=float))
-    return [int(i) for i in peaks]
+    """Indices of local minima: lower than both neighbours; a flat bottom counts once, at its
+    middle (left-rounded); the two ends never count.  (``scipy.signal.find_peaks`` of the
+    negated curve gives the same indices; the tests check it.)"""
+    x = np.asarray(values, dtype=float)
+    n = len(x)
+    out: list[int] = []
+    i = 1
+    while i < n - 1:
+        if x[i - 1] > x[i]:
+            j = i
+            while j + 1 < n and x[j + 1] == x[i]:
+                j += 1
+            if j + 1 < n and x[j + 1] > x[i]:
+                out.append((i + j) // 2)
+            i = j + 1
+        else:
+            i += 1
+    return out
 
 
 def separate(indices: list[int], min_gap: int) -> list[int]:
@@ -322,7 +348,7 @@ class ThumbnailStore:
             return
         from longvil.video.io import resize_max_side
 
-        small = resize_max_side(frame, self.max_side)
+        small = resize_max_side(frame, self.max_side, fast=True)
         if small is frame:
             small = frame.copy()
         self.frames[index] = small

@@ -18,9 +18,13 @@ On the LongVILBench sample both give the same keyframes (see ``benchmarks/keyfra
 
 from __future__ import annotations
 
+import importlib.abc
+import importlib.machinery
+import importlib.util
 import logging
 import math
 import os
+import sys
 from typing import Any
 
 import numpy as np
@@ -149,12 +153,48 @@ class MediaPipeTracker:
         )
 
 
+_LAZY_MODULES = (
+    "mediapipe.python.solutions.drawing_utils",
+    "mediapipe.python.solutions.drawing_styles",
+)
+
+
+class _LazyDrawingFinder(importlib.abc.MetaPathFinder):
+    """Loads MediaPipe's drawing helpers lazily: ``import mediapipe`` imports them, and they
+    import matplotlib's pyplot — 0.4 s of a command's start-up for modules it never calls.
+    They load for real on first use."""
+
+    def find_spec(
+        self, name: str, path: Any, target: Any = None
+    ) -> importlib.machinery.ModuleSpec | None:
+        if name not in _LAZY_MODULES:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or spec.loader is None:
+            return None
+        spec.loader = importlib.util.LazyLoader(spec.loader)
+        return spec
+
+
+def import_mediapipe() -> Any:
+    """``import mediapipe``, without paying for its drawing helpers up front."""
+    if "mediapipe" in sys.modules:
+        return sys.modules["mediapipe"]
+    finder = _LazyDrawingFinder()
+    sys.meta_path.insert(0, finder)
+    try:
+        import mediapipe
+    finally:
+        sys.meta_path.remove(finder)
+    return mediapipe
+
+
 class _HandsEngine:
     """One MediaPipe Hands graph; ``process`` returns ``(label, x, y, z, score)`` per hand,
     ``x, y`` normalised to ``[0, 1]`` of the image given."""
 
     def __init__(self, cfg: MediaPipeTracker) -> None:
-        import mediapipe as mp
+        mp = import_mediapipe()
 
         self._every = cfg.detect_every
         self._gated = False
