@@ -90,11 +90,15 @@ def run_process(args: list[str]) -> float:
     return dt
 
 
+def offsets(keyframes: list[int], reference: list[int]) -> list[int]:
+    """For each reference keyframe, the signed offset of the nearest keyframe."""
+    return [min(keyframes, key=lambda k, r=r: abs(k - r)) - r for r in reference]
+
+
 def compare(keyframes: list[int], reference: list[int], tol: int = 3) -> str:
     missed = [r for r in reference if min(abs(k - r) for k in keyframes) > tol]
     extra = [k for k in keyframes if min(abs(k - r) for r in reference) > tol]
-    pairs = [min(keyframes, key=lambda k, r=r: abs(k - r)) - r for r in reference]
-    return f"offsets {pairs}, missed {missed}, extra {extra}"
+    return f"offsets {offsets(keyframes, reference)}, missed {missed}, extra {extra}"
 
 
 def main() -> int:
@@ -206,31 +210,32 @@ def main() -> int:
     )
 
     print(
-        "\n--max-side / --detect-every (MediaPipe tracker, in process, median of",
-        args.side_repeats,
-        "runs)",
+        f"\n--max-side, --detect-every, --hands skin: in process, median of {args.side_repeats} runs"
     )
     print(
-        "variant            frames/s   keyframes                                   vs full size / vs upstream"
+        f"{'variant':18s} {'frames/s':>8s}  {'hand frames':>11s}  keyframes; offsets vs full size; vs upstream (±3)"
     )
-    variants: list[tuple[str, dict[str, Any]]] = [("full size", {})]
+    variants: list[tuple[str, str, dict[str, Any]]] = [("full size", "mediapipe", {})]
     variants += [
-        (f"--max-side {s}", {"max_side": int(s)}) for s in args.max_sides.split(",") if s.strip()
+        (f"--max-side {s}", "mediapipe", {"max_side": int(s)})
+        for s in args.max_sides.split(",")
+        if s.strip()
     ]
-    variants.append(("--detect-every 1", {"detect_every": 1}))
+    variants.append(("--detect-every 1", "mediapipe", {"detect_every": 1}))
+    variants.append(("--detect-every 3", "mediapipe", {"detect_every": 3}))
+    variants.append(("--hands skin", "skin", {}))
     base: list[int] | None = None
     report["variants"] = {}
-    for name, opts in variants:
+    for name, hands, opts in variants:
         runs = []
-        kf: list[int] = []
         for _ in range(args.side_repeats):
             dt, res = timed(
-                lambda o=opts: extract_keyframes(
-                    args.video, "mediapipe", params, tracker_options=o, keep_thumbnails=False
+                lambda h=hands, o=opts: extract_keyframes(
+                    args.video, h, params, tracker_options=o, keep_thumbnails=False
                 )
             )
             runs.append(dt)
-            kf = res.keyframes
+        kf = res.keyframes
         base = kf if base is None else base
         fps = n / statistics.median(runs)
         report["variants"][name] = {
@@ -239,7 +244,7 @@ def main() -> int:
             "hand_frames": len(res.frames_with_hand),
         }
         print(
-            f"{name:18s} {fps:8.1f}   {kf!s:42s}  {compare(kf, base, 0).split(',')[0]} / {compare(kf, UPSTREAM)}"
+            f"{name:18s} {fps:8.1f}  {len(res.frames_with_hand):11d}  {kf}; {offsets(kf, base)}; {compare(kf, UPSTREAM)}"
         )
     if args.json:
         args.json.write_text(json.dumps(report, indent=2) + "\n")

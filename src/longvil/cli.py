@@ -193,8 +193,18 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _run_keyframes(args: argparse.Namespace) -> int:
-    from longvil.video.io import open_video
-    from longvil.video.keyframes import KeyframeParams, extract_keyframes, write_keyframe_outputs
+    try:
+        from longvil.video.io import open_video
+        from longvil.video.keyframes import (
+            KeyframeParams,
+            extract_keyframes,
+            write_keyframe_outputs,
+        )
+    except ImportError as exc:
+        missing = exc.name or "a video package"
+        raise LongvilError(
+            f"longvil keyframes needs {missing}: pip install 'longvil[video]'"
+        ) from None
 
     params = KeyframeParams(
         completion="none" if args.no_completion else args.completion,
@@ -206,6 +216,12 @@ def _run_keyframes(args: argparse.Namespace) -> int:
     if args.hands == "skin":
         options.pop("detect_every")
     with open_video(args.video, fps=args.fps) as video:
+        try:  # before the minutes of tracking, not after
+            args.out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise LongvilError(
+                f"{args.out}: cannot create the output folder ({exc.strerror or exc})"
+            ) from None
         result = extract_keyframes(
             video, args.hands, params, progress=not args.no_progress, tracker_options=options
         )

@@ -171,7 +171,13 @@ class AutoTracker:
         self.min_frames = min_frames
 
     def track(self, video: VideoReader, progress: bool = False) -> HandTracks:
-        first = self.mediapipe.track(video, progress=progress)
+        try:
+            first = self.mediapipe.track(video, progress=progress)
+        except ConfigError as exc:  # MediaPipe not installed: the skin tracker alone
+            log.warning("%s; using the skin-colour tracker", exc)
+            second = self.skin.track(video, progress=progress)
+            second.details["auto"] = f"mediapipe unavailable ({exc})"
+            return second
         n_mp = len(first.frames_with_hand)
         need = max(self.min_frames, math.ceil(self.min_fraction * first.frame_count))
         if n_mp >= need:

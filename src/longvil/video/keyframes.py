@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from longvil.errors import ConfigError
+from longvil.errors import ConfigError, LongvilError
 from longvil.video.hands import HandTracker, HandTracks
 
 if TYPE_CHECKING:
@@ -414,7 +414,12 @@ def write_keyframe_outputs(
     from longvil.video.plots import contact_sheet_png, speed_plot_png
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LongvilError(
+            f"{out}: cannot create the output folder ({exc.strerror or exc})"
+        ) from None
     paths = {
         "keyframes": out / "keyframes.json",
         "keyframelist": out / "keyframelist.json",
@@ -424,15 +429,17 @@ def write_keyframe_outputs(
     }
     doc = result.to_json()
     doc["video"] = str(video.path)
-    atomic_write_json(paths["keyframes"], doc)
-    atomic_write_json(paths["keyframelist"], result.final, indent=4)
-    atomic_write_json(paths["frames_with_hand"], result.frames_with_hand, indent=4)
-    atomic_write_bytes(paths["speed_plot"], speed_plot_png(result, title=video.path.name))
     missing = [i for i in result.final if i not in result.thumbnails]
     images = dict(result.thumbnails)
     if missing:
         images.update(zip(missing, video.frames(missing), strict=True))
-    atomic_write_bytes(
-        paths["contact_sheet"], contact_sheet_png(result, images, title=video.path.name)
-    )
+    try:
+        atomic_write_json(paths["keyframes"], doc)
+        atomic_write_json(paths["keyframelist"], result.final, indent=4)
+        atomic_write_json(paths["frames_with_hand"], result.frames_with_hand, indent=4)
+        atomic_write_bytes(paths["speed_plot"], speed_plot_png(result, title=video.path.name))
+        sheet = contact_sheet_png(result, images, title=video.path.name)
+        atomic_write_bytes(paths["contact_sheet"], sheet)
+    except OSError as exc:
+        raise LongvilError(f"{out}: cannot write the outputs ({exc.strerror or exc})") from None
     return paths

@@ -126,6 +126,8 @@ class MediaPipeTracker:
                 bar.close()
             finally:
                 engine.close()
+        if "unexpected" in details["graph"]:
+            log.warning("%s: %s", video.path, details["graph"])
         n = len(rows)
         if n == 0:
             raise VideoError(f"{video.path}: no frame could be decoded")
@@ -194,7 +196,12 @@ class _HandsEngine:
     ``x, y`` normalised to ``[0, 1]`` of the image given."""
 
     def __init__(self, cfg: MediaPipeTracker) -> None:
-        mp = import_mediapipe()
+        try:
+            mp = import_mediapipe()
+        except ImportError as exc:
+            raise ConfigError(
+                f"the MediaPipe hand tracker needs mediapipe ({exc}); install longvil[video]"
+            ) from None
 
         self._every = cfg.detect_every
         self._gated = False
@@ -208,9 +215,7 @@ class _HandsEngine:
                     f"mp.solutions.hands graph, palm detection every {cfg.detect_every} frames"
                 )
                 return
-            log.warning(
-                "MediaPipe's hand graph has an unexpected layout; detecting palms on every frame"
-            )
+            self.kind = "mp.solutions.hands (the graph's layout was unexpected: palms detected on every frame)"
         self._solution = mp.solutions.hands.Hands(
             static_image_mode=False,
             max_num_hands=cfg.max_num_hands,
