@@ -135,7 +135,14 @@ class SkinTracker:
         h, w = small[0].shape[:2]
         full_w, full_h = sizes[0]
         seg = _Segmenter(small, video.fps, self.min_area_fraction, self.static_fraction)
-        blobs = [seg.locate(i) for i in range(n)]
+        steps = tqdm(
+            range(n),
+            desc="finding the hand (skin)",
+            unit="frame",
+            disable=not progress,
+            mininterval=0.5,
+        )
+        blobs = [seg.locate(i) for i in steps]
         del small
         entry = _entry_side(blobs, w, h)
         positions = np.full((n, 2), math.nan)
