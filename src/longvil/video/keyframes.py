@@ -405,11 +405,18 @@ def _extract(
 
 
 def write_keyframe_outputs(
-    result: KeyframeResult, video: VideoReader, out_dir: Path
+    result: KeyframeResult, video: VideoReader | str | Path, out_dir: str | Path
 ) -> dict[str, Path]:
     """Write ``keyframes.json``, ``keyframelist.json`` (upstream format: the final list),
     ``frames_with_hand.json``, ``speed_plot.png`` and ``contact_sheet.png`` into ``out_dir``,
-    each atomically.  Returns their paths by name."""
+    each atomically.  Returns their paths by name.  ``video`` (an open reader, or a path that is
+    opened for the occasion) supplies the contact sheet's frames that ``result.thumbnails``
+    lacks."""
+    if isinstance(video, (str, Path)):
+        from longvil.video.io import open_video
+
+        with open_video(video) as reader:
+            return write_keyframe_outputs(result, reader, out_dir)
     from longvil.io_utils import atomic_write_bytes, atomic_write_json
     from longvil.video.plots import contact_sheet_png, speed_plot_png
 
