@@ -188,14 +188,20 @@ def main() -> int:
     report["fps_command_inproc"] = n / med["command"]
     report["keyframes"] = result.keyframes
     print()
-    print("                                   median s   frames/s")
-    print(f"floor, in process                  {med['floor']:8.2f}   {n / med['floor']:8.1f}")
-    print(f"longvil keyframes, in process      {med['command']:8.2f}   {n / med['command']:8.1f}")
-    print(f"floor process (our tracker)        {med['p_floor']:8.2f}   {n / med['p_floor']:8.1f}")
-    print(f"floor process (stock mp.solutions) {med['p_stock']:8.2f}   {n / med['p_stock']:8.1f}")
-    print(
-        f"longvil keyframes process          {med['p_command']:8.2f}   {n / med['p_command']:8.1f}"
-    )
+    best = {k: min(v) for k, v in t.items()}
+    report["best_s"] = best
+    rows = [
+        ("floor, in process", "floor"),
+        ("longvil keyframes, in process", "command"),
+        ("floor process (our tracker)", "p_floor"),
+        ("floor process (stock mp.solutions)", "p_stock"),
+        ("longvil keyframes process", "p_command"),
+    ]
+    print(f"{'':36s}{'median s':>9s}{'frames/s':>10s}{'best s':>9s}{'frames/s':>10s}")
+    for label, key in rows:
+        print(
+            f"{label:36s}{med[key]:9.2f}{n / med[key]:10.1f}{best[key]:9.2f}{n / best[key]:10.1f}"
+        )
     print()
     print(f"command / floor, in process:            {report['ratio_inproc']:.3f}  (target <= 1.25)")
     print(
@@ -204,6 +210,10 @@ def main() -> int:
     print(f"command / stock MediaPipe loop process: {report['ratio_process_vs_stock']:.3f}")
     print(
         f"command frames/s (whole process):       {report['fps_command_process']:.1f}  (target >= 50)"
+    )
+    print(
+        f"  the same from the best runs:          ratio {best['p_command'] / best['p_floor']:.3f}, "
+        f"{n / best['p_command']:.1f} frames/s"
     )
     print(
         f"keyframes {result.keyframes} vs upstream {UPSTREAM}: {compare(result.keyframes, UPSTREAM)}"
