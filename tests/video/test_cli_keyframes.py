@@ -253,3 +253,40 @@ def test_speed_plot_marks_completion_frames(blob_video: Path, tmp_path: Path) ->
     # dashed green completion lines (matplotlib C2 = #2ca02c) are drawn
     green = (np.abs(plot.astype(int) - (0x2C, 0xA0, 0x2C)).sum(axis=2) < 40).sum()
     assert green > 50
+
+
+def test_tracker_options_reach_the_trackers(
+    blob_video: Path, no_hand_video: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "skin"
+    assert (
+        main(
+            [
+                "keyframes",
+                str(blob_video),
+                "--out",
+                str(out),
+                "--hands",
+                "skin",
+                "--max-side",
+                "160",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assert load(out / "keyframes.json")["tracks"]["details"]["work_size"] == [160, 90]
+    out = tmp_path / "mp"
+    args = ["keyframes", str(no_hand_video), "--out", str(out), "--hands", "mediapipe"]
+    assert main([*args, "--max-side", "160", "--detect-every", "1", "--no-progress"]) == 0
+    details = load(out / "keyframes.json")["tracks"]["details"]
+    assert details["tracked_size"] == [160, 90] and details["detect_every"] == 1
+
+
+def test_output_folder_that_cannot_be_made_is_one_line(blob_video: Path, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    proc = run_cli("keyframes", blob_video, "--out", blocker / "sub", "--hands", "skin")
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot create the output folder" in lines[0], proc.stderr
