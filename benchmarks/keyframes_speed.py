@@ -113,6 +113,9 @@ def main() -> int:
     ap.add_argument("--max-sides", default="640,480,320,256", help="--max-side values to try")
     ap.add_argument("--core", type=int, default=0, help="CPU core to pin to; -1 = no pinning")
     ap.add_argument("--json", type=Path, help="also write the numbers here")
+    ap.add_argument(
+        "--only", choices=("all", "main", "variants"), default="all", help="which part to run"
+    )
     args = ap.parse_args()
     if not args.video.is_file():
         raise SystemExit(f"benchmark: no video at {args.video}")
@@ -144,35 +147,6 @@ def main() -> int:
             write_keyframe_outputs(res, v, tmp / "inproc")
             return res
 
-    timed(floor_inproc)  # warm the model files into the page cache
-    py = sys.executable
-    cmd = [
-        py,
-        "-m",
-        "longvil.cli",
-        "keyframes",
-        str(args.video),
-        "--out",
-        str(tmp / "proc"),
-        "--no-progress",
-        "--no-completion",
-    ]
-    t: dict[str, list[float]] = {
-        k: [] for k in ("floor", "command", "p_floor", "p_stock", "p_command")
-    }
-    result = None
-    for r in range(args.repeats):
-        t["floor"].append(timed(floor_inproc)[0])
-        dt, result = timed(command_inproc)
-        t["command"].append(dt)
-        t["p_floor"].append(run_process([py, "-c", OUR_FLOOR, str(args.video)]))
-        t["p_stock"].append(run_process([py, "-c", STOCK_FLOOR, str(args.video)]))
-        t["p_command"].append(run_process(cmd))
-        print(
-            f"  repeat {r + 1}: " + ", ".join(f"{k} {v[-1]:.2f}s" for k, v in t.items()), flush=True
-        )
-    med = {k: statistics.median(v) for k, v in t.items()}
-    assert result is not None
     report: dict[str, Any] = {
         "video": str(args.video),
         "frames": n,
@@ -180,82 +154,118 @@ def main() -> int:
         "cpu": cpu_name(),
         "cores": pinned,
     }
-    report["median_s"] = med
-    report["ratio_inproc"] = med["command"] / med["floor"]
-    report["ratio_process"] = med["p_command"] / med["p_floor"]
-    report["ratio_process_vs_stock"] = med["p_command"] / med["p_stock"]
-    report["fps_command_process"] = n / med["p_command"]
-    report["fps_command_inproc"] = n / med["command"]
-    report["keyframes"] = result.keyframes
-    print()
-    best = {k: min(v) for k, v in t.items()}
-    report["best_s"] = best
-    rows = [
-        ("floor, in process", "floor"),
-        ("longvil keyframes, in process", "command"),
-        ("floor process (our tracker)", "p_floor"),
-        ("floor process (stock mp.solutions)", "p_stock"),
-        ("longvil keyframes process", "p_command"),
-    ]
-    print(f"{'':36s}{'median s':>9s}{'frames/s':>10s}{'best s':>9s}{'frames/s':>10s}")
-    for label, key in rows:
-        print(
-            f"{label:36s}{med[key]:9.2f}{n / med[key]:10.1f}{best[key]:9.2f}{n / best[key]:10.1f}"
-        )
-    print()
-    print(f"command / floor, in process:            {report['ratio_inproc']:.3f}  (target <= 1.25)")
-    print(
-        f"command / floor, whole processes:       {report['ratio_process']:.3f}  (target <= 1.25)"
-    )
-    print(f"command / stock MediaPipe loop process: {report['ratio_process_vs_stock']:.3f}")
-    print(
-        f"command frames/s (whole process):       {report['fps_command_process']:.1f}  (target >= 50)"
-    )
-    print(
-        f"  the same from the best runs:          ratio {best['p_command'] / best['p_floor']:.3f}, "
-        f"{n / best['p_command']:.1f} frames/s"
-    )
-    print(
-        f"keyframes {result.keyframes} vs upstream {UPSTREAM}: {compare(result.keyframes, UPSTREAM)}"
-    )
-
-    print(
-        f"\n--max-side, --detect-every, --hands skin: in process, median of {args.side_repeats} runs"
-    )
-    print(
-        f"{'variant':18s} {'frames/s':>8s}  {'hand frames':>11s}  keyframes; offsets vs full size; vs upstream (±3)"
-    )
-    variants: list[tuple[str, str, dict[str, Any]]] = [("full size", "mediapipe", {})]
-    variants += [
-        (f"--max-side {s}", "mediapipe", {"max_side": int(s)})
-        for s in args.max_sides.split(",")
-        if s.strip()
-    ]
-    variants.append(("--detect-every 1", "mediapipe", {"detect_every": 1}))
-    variants.append(("--detect-every 3", "mediapipe", {"detect_every": 3}))
-    variants.append(("--hands skin", "skin", {}))
-    base: list[int] | None = None
-    report["variants"] = {}
-    for name, hands, opts in variants:
-        runs = []
-        for _ in range(args.side_repeats):
-            dt, res = timed(
-                lambda h=hands, o=opts: extract_keyframes(
-                    args.video, h, params, tracker_options=o, keep_thumbnails=False
-                )
-            )
-            runs.append(dt)
-        kf = res.keyframes
-        base = kf if base is None else base
-        fps = n / statistics.median(runs)
-        report["variants"][name] = {
-            "fps": fps,
-            "keyframes": kf,
-            "hand_frames": len(res.frames_with_hand),
+    if args.only in ("all", "main"):
+        timed(floor_inproc)  # warm the model files into the page cache
+        py = sys.executable
+        cmd = [
+            py,
+            "-m",
+            "longvil.cli",
+            "keyframes",
+            str(args.video),
+            "--out",
+            str(tmp / "proc"),
+            "--no-progress",
+            "--no-completion",
+        ]
+        t: dict[str, list[float]] = {
+            k: [] for k in ("floor", "command", "p_floor", "p_stock", "p_command")
         }
+        result = None
+        for r in range(args.repeats):
+            t["floor"].append(timed(floor_inproc)[0])
+            dt, result = timed(command_inproc)
+            t["command"].append(dt)
+            t["p_floor"].append(run_process([py, "-c", OUR_FLOOR, str(args.video)]))
+            t["p_stock"].append(run_process([py, "-c", STOCK_FLOOR, str(args.video)]))
+            t["p_command"].append(run_process(cmd))
+            print(
+                f"  repeat {r + 1}: " + ", ".join(f"{k} {v[-1]:.2f}s" for k, v in t.items()),
+                flush=True,
+            )
+        med = {k: statistics.median(v) for k, v in t.items()}
+        assert result is not None
+        report["median_s"] = med
+        report["ratio_inproc"] = med["command"] / med["floor"]
+        report["ratio_process"] = med["p_command"] / med["p_floor"]
+        report["ratio_process_vs_stock"] = med["p_command"] / med["p_stock"]
+        report["fps_command_process"] = n / med["p_command"]
+        report["fps_command_inproc"] = n / med["command"]
+        report["keyframes"] = result.keyframes
+        print()
+        best = {k: min(v) for k, v in t.items()}
+        report["best_s"] = best
+        rows = [
+            ("floor, in process", "floor"),
+            ("longvil keyframes, in process", "command"),
+            ("floor process (our tracker)", "p_floor"),
+            ("floor process (stock mp.solutions)", "p_stock"),
+            ("longvil keyframes process", "p_command"),
+        ]
+        print(f"{'':36s}{'median s':>9s}{'frames/s':>10s}{'best s':>9s}{'frames/s':>10s}")
+        for label, key in rows:
+            print(
+                f"{label:36s}{med[key]:9.2f}{n / med[key]:10.1f}{best[key]:9.2f}{n / best[key]:10.1f}"
+            )
+        print()
         print(
-            f"{name:18s} {fps:8.1f}  {len(res.frames_with_hand):11d}  {kf}; {offsets(kf, base)}; {compare(kf, UPSTREAM)}"
+            f"command / floor, in process:            {report['ratio_inproc']:.3f}  (target <= 1.25)"
         )
+        print(
+            f"command / floor, whole processes:       {report['ratio_process']:.3f}  (target <= 1.25)"
+        )
+        print(f"command / stock MediaPipe loop process: {report['ratio_process_vs_stock']:.3f}")
+        print(
+            f"command frames/s (whole process):       {report['fps_command_process']:.1f}  (target >= 50)"
+        )
+        print(
+            f"  the same from the best runs:          ratio {best['p_command'] / best['p_floor']:.3f}, "
+            f"{n / best['p_command']:.1f} frames/s"
+        )
+        print(
+            f"keyframes {result.keyframes} vs upstream {UPSTREAM}: {compare(result.keyframes, UPSTREAM)}"
+        )
+
+    if args.only in ("all", "variants"):
+        print(
+            f"\n--max-side, --detect-every, --hands skin: in process, median of {args.side_repeats} runs"
+        )
+        print(
+            f"{'variant':18s} {'frames/s':>8s}  {'hand frames':>11s}  keyframes; offsets vs full size; vs upstream (±3)"
+        )
+        variants: list[tuple[str, str, dict[str, Any]]] = [("full size", "mediapipe", {})]
+        variants += [
+            (f"--max-side {s}", "mediapipe", {"max_side": int(s)})
+            for s in args.max_sides.split(",")
+            if s.strip()
+        ]
+        variants.append(("--detect-every 1", "mediapipe", {"detect_every": 1}))
+        variants.append(("--detect-every 3", "mediapipe", {"detect_every": 3}))
+        variants.append(("--hands skin", "skin", {}))
+        report["variants"] = {}
+        runs: dict[str, list[float]] = {name: [] for name, _, _ in variants}
+        results: dict[str, Any] = {}
+        for _ in range(args.side_repeats):  # round-robin, so load drift hits every variant alike
+            for name, hands, opts in variants:
+                dt, results[name] = timed(
+                    lambda h=hands, o=opts: extract_keyframes(
+                        args.video, h, params, tracker_options=o, keep_thumbnails=False
+                    )
+                )
+                runs[name].append(dt)
+        base = results[variants[0][0]].keyframes
+        for name, _, _ in variants:
+            res = results[name]
+            kf = res.keyframes
+            fps = n / statistics.median(runs[name])
+            report["variants"][name] = {
+                "fps": fps,
+                "keyframes": kf,
+                "hand_frames": len(res.frames_with_hand),
+            }
+            print(
+                f"{name:18s} {fps:8.1f}  {len(res.frames_with_hand):11d}  {kf}; {offsets(kf, base)}; {compare(kf, UPSTREAM)}"
+            )
     if args.json:
         args.json.write_text(json.dumps(report, indent=2) + "\n")
         print(f"\nwrote {args.json}")
