@@ -111,7 +111,9 @@ class MediaPipeTracker:
                 )
                 for i, frame in enumerate(bar):
                     h, w = frame.shape[:2]
-                    small = resize_max_side(frame, self.max_side)
+                    small = resize_max_side(
+                        frame, self.max_side, fast=True
+                    )  # MediaPipe resamples bilinearly anyway
                     if i == 0:
                         details["tracked_size"] = [int(small.shape[1]), int(small.shape[0])]
                     found = engine.process(small, i)
