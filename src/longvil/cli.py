@@ -183,7 +183,7 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--detect-every",
         type=_positive_int,
         metavar="K",
-        help="MediaPipe: look for new hands every K frames (default 2; 1 = stock MediaPipe)",
+        help="MediaPipe: look for new hands every K frames (default 3; 1 = stock MediaPipe)",
     )
     p.add_argument(
         "--fps", type=_positive_float, help="frame rate of a folder of frames (default 30)"

@@ -51,7 +51,7 @@ def test_bad_tracker_options(name: str, options: dict[str, object], match: str) 
 
 def test_none_options_mean_default() -> None:
     t = get_tracker("mediapipe", max_side=None, detect_every=None)
-    assert isinstance(t, MediaPipeTracker) and t.max_side is None and t.detect_every == 2
+    assert isinstance(t, MediaPipeTracker) and t.max_side is None and t.detect_every == 3
 
 
 def test_mediapipe_sees_no_hand_in_a_handless_video(

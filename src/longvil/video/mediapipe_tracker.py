@@ -9,11 +9,11 @@ handedness label, exactly as upstream keys its ``Left``/``Right`` tracks.
 
 Speed.  MediaPipe's graph runs the palm *detector* on every frame in which it tracks fewer hands
 than ``max_num_hands`` — in a one-handed demonstration, on every frame, where it costs more than
-the landmark model itself.  ``detect_every=k`` (default 2) lets the detector look for *new* hands
+the landmark model itself.  ``detect_every=k`` (default 3) lets the detector look for *new* hands
 on every k-th frame only, while hands already found are tracked on every frame as before.  It
 is the same graph with one more gate in front of the detector; a hand that enters the view is
 picked up at most k-1 frames later.  ``detect_every=1`` is the stock ``mp.solutions.hands.Hands``.
-On the LongVILBench sample both give the same keyframes (see ``benchmarks/keyframes_speed.py``).
+On the LongVILBench sample 1, 2 and 3 give the same keyframes (see ``benchmarks/keyframes_speed.py``).
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ class MediaPipeTracker:
         model_complexity: int = 1,
         min_detection_confidence: float = 0.2,
         min_tracking_confidence: float = 0.2,
-        detect_every: int = 2,
+        detect_every: int = 3,
         max_side: int | None = None,
     ) -> None:
         if max_num_hands < 1:
