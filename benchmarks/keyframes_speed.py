@@ -240,7 +240,7 @@ def main() -> int:
             if s.strip()
         ]
         variants.append(("--detect-every 1", "mediapipe", {"detect_every": 1}))
-        variants.append(("--detect-every 3", "mediapipe", {"detect_every": 3}))
+        variants.append(("--detect-every 2", "mediapipe", {"detect_every": 2}))
         variants.append(("--hands skin", "skin", {}))
         report["variants"] = {}
         runs: dict[str, list[float]] = {name: [] for name, _, _ in variants}
