@@ -100,13 +100,20 @@ class _Fixed:
 
 
 @pytest.mark.parametrize(
-    "mp_frames, skin_frames, winner", [(10, 90, "mediapipe"), (9, 90, "skin"), (2, 1, "mediapipe")]
+    "mp_frames, skin_frames, winner, skin_runs",
+    [
+        (60, 95, "mediapipe", False),  # MediaPipe confident: the skin tracker never runs
+        (10, 90, "skin", True),  # a rendered proxy: MediaPipe sees it sometimes, skin always
+        (40, 50, "mediapipe", True),  # skin not clearly better: MediaPipe's landmarks stand
+        (9, 90, "skin", True),
+        (2, 1, "mediapipe", True),
+    ],
 )
-def test_auto_decision_rule(mp_frames: int, skin_frames: int, winner: str) -> None:
+def test_auto_decision_rule(mp_frames: int, skin_frames: int, winner: str, skin_runs: bool) -> None:
     mp, skin = _Fixed("mediapipe", mp_frames), _Fixed("skin", skin_frames)
     tracks = AutoTracker(mp, skin).track(None)  # type: ignore[arg-type]
     assert tracks.tracker == winner
-    assert skin.calls == (0 if mp_frames >= 10 else 1)  # skin runs only when MediaPipe fails
+    assert skin.calls == int(skin_runs)
 
 
 def test_hand_tracks_json_roundtrip() -> None:

@@ -142,11 +142,13 @@ def frames_with_any_hand(hands: dict[str, HandTrack], frame_count: int) -> list[
 class AutoTracker:
     """MediaPipe where it finds hands, otherwise the skin tracker — decided per video.
 
-    MediaPipe runs first.  When it finds a hand on at least ``min_fraction`` of the frames (and on
-    at least ``min_frames``), its tracks are the answer.  Otherwise (a rendered hand proxy, a
-    gloved hand, a view MediaPipe cannot parse) the skin tracker runs over the video — a second
-    decoding pass, only in that case — and its tracks are the answer if they found more.
-    ``details["auto"]`` records what was decided and why.
+    MediaPipe runs first.  When it finds a hand on at least ``confident_fraction`` of the frames,
+    its tracks are the answer.  Otherwise (a rendered hand proxy, a gloved hand, a view MediaPipe
+    only partly parses) the skin tracker also runs — a second decoding pass, only in that case —
+    and wins when it sees a hand on clearly more frames (``skin_advantage`` times as many, and at
+    least ``min_fraction`` of the video); MediaPipe's tracks stand when they cover at least
+    ``min_fraction`` and the skin tracker does not do clearly better.  ``details["auto"]`` records
+    what was decided and why.
     """
 
     name = "auto"
@@ -158,6 +160,8 @@ class AutoTracker:
         *,
         min_fraction: float = 0.10,
         min_frames: int = 3,
+        confident_fraction: float = 0.5,
+        skin_advantage: float = 1.5,
     ) -> None:
         if mediapipe is None or skin is None:
             from longvil.video.mediapipe_tracker import MediaPipeTracker
@@ -169,6 +173,8 @@ class AutoTracker:
         self.skin = skin
         self.min_fraction = min_fraction
         self.min_frames = min_frames
+        self.confident_fraction = confident_fraction
+        self.skin_advantage = skin_advantage
 
     def track(self, video: VideoReader, progress: bool = False) -> HandTracks:
         try:
@@ -180,17 +186,28 @@ class AutoTracker:
             return second
         n_mp = len(first.frames_with_hand)
         need = max(self.min_frames, math.ceil(self.min_fraction * first.frame_count))
-        if n_mp >= need:
+        if n_mp >= self.confident_fraction * first.frame_count and n_mp >= need:
             first.details["auto"] = f"mediapipe found a hand on {n_mp}/{first.frame_count} frames"
             return first
         log.info(
-            "MediaPipe found a hand on %d/%d frames (< %d); trying the skin-colour tracker",
+            "MediaPipe found a hand on only %d/%d frames; trying the skin-colour tracker too",
             n_mp,
             first.frame_count,
-            need,
         )
         second = self.skin.track(video, progress=progress)
         n_skin = len(second.frames_with_hand)
+        if n_skin >= need and n_skin >= self.skin_advantage * n_mp:
+            second.details["auto"] = (
+                f"mediapipe found a hand on only {n_mp}/{first.frame_count} frames; "
+                f"the skin tracker on {n_skin}"
+            )
+            return second
+        if n_mp >= need:
+            first.details["auto"] = (
+                f"mediapipe found a hand on {n_mp}/{first.frame_count} frames "
+                f"(the skin tracker on {n_skin})"
+            )
+            return first
         if n_skin > n_mp:
             second.details["auto"] = (
                 f"mediapipe found a hand on only {n_mp}/{first.frame_count} frames; "

@@ -274,6 +274,43 @@ def _hidden_by_drawer(world: PhysicalWorld, name: str, x: float, y: float) -> bo
 
 Move = tuple[str, float, list[Action]]
 
+#: A horizontal placement must be this much nearer its reference than any other object, so that
+#: the paper's reference criterion (the object nearest to the placement) names it unambiguously.
+REFERENCE_MARGIN = 1.4
+#: ... and no other object may be within this distance (m) of where it lands.
+REFERENCE_CLEAR = 0.13
+
+
+def _unambiguous(
+    world: PhysicalWorld, obj: str, ref: str, rel: Relation, at: Sequence[float]
+) -> bool:
+    """Would an observer name ``ref`` (and ``rel``) for this placement, and nothing else?
+
+    ``top`` needs a reference with nothing on it, resting on the table or on a stack (else "on
+    the top of ref's stack" names another object than the one it lands on); a horizontal relation
+    needs a reference standing alone on the table (not stacked, not inside a container, nothing on
+    it) that is clearly the nearest object to where the placed object lands.
+    """
+    strict = world.strict
+    sup = strict.supports[ref]
+    if rel is Relation.TOP:
+        return strict.on_top_of(ref) is None and sup.kind != "in"
+    if not rel.is_horizontal:
+        return True
+    if sup.kind != "table" or strict.on_top_of(ref) is not None:
+        return False
+    x, y = float(at[0]), float(at[1])
+    rx, ry = strict.table_position(ref)
+    d_ref = math.hypot(x - rx, y - ry)
+    for other in world.specs:
+        if other in (obj, ref) or strict.supports[other].kind == "in":
+            continue
+        ox, oy = strict.table_position(other)
+        d = math.hypot(x - ox, y - oy)
+        if d < REFERENCE_CLEAR or d < REFERENCE_MARGIN * d_ref:
+            return False
+    return True
+
 
 def _moves(
     world: PhysicalWorld,
@@ -312,6 +349,8 @@ def _moves(
                 if math.dist(effect.before, effect.after) < 0.02:
                     continue  # a no-op: it would end where it already is
                 if rel.is_horizontal and _hidden_by_drawer(world, obj, *effect.after[:2]):
+                    continue
+                if not _unambiguous(held, obj, ref, rel, effect.after[:2]):
                     continue
                 out.append((rel.value, w_obj, [pick, place]))
     drawers = [n for n, s in world.specs.items() if s.drawer is not None]
