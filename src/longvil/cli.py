@@ -10,9 +10,13 @@ import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from longvil import __version__
 from longvil.errors import LongvilError
+
+if TYPE_CHECKING:
+    from longvil.config import PipelineConfig
 
 log = logging.getLogger("longvil")
 
@@ -165,22 +169,11 @@ def _price(text: str) -> tuple[float, float]:
     return (p.input_per_mtok, p.output_per_mtok)
 
 
-def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
-    p = sub.add_parser(
-        "imitate",
-        help="turn a demonstration video into a robot program (LongVIL)",
-        description=(
-            "Keyframes -> GetPlan -> plan reflection -> code generation -> code reflection. "
-            "Writes Result.json, plan.json, program.py and trace.json into --out."
-        ),
+def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
+    """The method and pipeline options ``imitate`` and ``bench run`` share."""
+    p.add_argument(
+        "--method", default="longvil", help="longvil (default), or a baseline: seedo, gpt4v"
     )
-    p.add_argument("video", type=Path, metavar="VIDEO")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--objects", type=_objects, metavar='"a,b,c"', help="the objects in the scene")
-    src.add_argument(
-        "--task", type=Path, metavar="SAMPLE.json", help="take object_list (only) from a sample"
-    )
-    p.add_argument("--out", required=True, type=Path, metavar="DIR")
     p.add_argument(
         "--backend",
         default="openai",
@@ -238,18 +231,34 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument(
         "--force-cache", action="store_true", help="cache calls even with temperature > 0"
     )
+
+
+def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "imitate",
+        help="turn a demonstration video into a robot program (LongVIL)",
+        description=(
+            "Keyframes -> GetPlan -> plan reflection -> code generation -> code reflection. "
+            "Writes Result.json, plan.json, program.py and trace.json into --out."
+        ),
+    )
+    p.add_argument("video", type=Path, metavar="VIDEO")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--objects", type=_objects, metavar='"a,b,c"', help="the objects in the scene")
+    src.add_argument(
+        "--task", type=Path, metavar="SAMPLE.json", help="take object_list (only) from a sample"
+    )
+    p.add_argument("--out", required=True, type=Path, metavar="DIR")
+    _add_pipeline_options(p)
     p.set_defaults(handler=_run_imitate)
 
 
-def _run_imitate(args: argparse.Namespace) -> int:
+def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
     from pydantic import ValidationError
 
-    from longvil.agent.frames import read_keyframes_arg
-    from longvil.agent.pipeline import Pipeline, imitate, read_object_list
     from longvil.config import PipelineConfig, VLMOptions, parse_role_overrides
     from longvil.errors import ConfigError
 
-    objects = args.objects if args.objects is not None else read_object_list(args.task)
     try:
         config = PipelineConfig(
             backend=args.backend,
@@ -285,6 +294,17 @@ def _run_imitate(args: argparse.Namespace) -> int:
         err = exc.errors()[0]
         where = ".".join(str(x) for x in err["loc"])
         raise ConfigError(f"{where}: {err['msg']}") from None
+    return config
+
+
+def _run_imitate(args: argparse.Namespace) -> int:
+    from longvil.agent.frames import read_keyframes_arg
+    from longvil.agent.pipeline import Pipeline, imitate, read_object_list
+
+    objects = args.objects if args.objects is not None else read_object_list(args.task)
+    config = _pipeline_config(args)
+    if args.method != "longvil":
+        return _run_method(args.method, config, args.video, objects, args.out)
     given = final = None
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
@@ -304,6 +324,114 @@ def _run_imitate(args: argparse.Namespace) -> int:
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
     print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json")
+    return 0
+
+
+def _run_method(
+    name: str, config: PipelineConfig, video: Path, objects: list[str], out: Path
+) -> int:
+    from longvil.methods import get_method
+
+    method = get_method(name, config)
+    run = method.imitate(video, objects, out, progress=sys.stderr.isatty())
+    print(f"{name}: {len(run.action_sequences)} step(s)")
+    for sentence in run.action_sequences:
+        print(f"  {sentence}")
+    for note in run.notes:
+        print(f"  note: {note}")
+    print(f"model calls: {run.calls}, cost ${run.cost_usd:.4f}")
+    print(f"wrote {out / 'Result.json'}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# bench run
+
+
+def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser("bench", help="run a method over LongVILBench (bench run)")
+    bsub = p.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", parser_class=_Parser)
+    bsub.required = True
+    r = bsub.add_parser(
+        "run",
+        help="one imitate per (sample, condition): parallel, resumable, crash-safe",
+        description=(
+            "Run a method on every video of a benchmark into PRED/<id>_<condition>/. Finished "
+            "samples are skipped, so a killed run can simply be started again; a failing sample "
+            "is recorded in its folder (failure.json) and the others go on. Ends with the scores."
+        ),
+    )
+    r.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
+    r.add_argument("--out", required=True, type=Path, metavar="PRED", help="prediction folder")
+    r.add_argument(
+        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+    )
+    r.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
+    r.add_argument("--limit", type=_positive_int, metavar="N", help="the first N tasks only")
+    r.add_argument("--jobs", type=_positive_int, default=1, metavar="N", help="parallel processes")
+    r.add_argument(
+        "--retry-failed", action="store_true", help="run samples that failed before again"
+    )
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_pipeline_options(r)
+    r.set_defaults(handler=_run_bench)
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from longvil.bench.dataset import load_benchmark
+    from longvil.bench.metrics import evaluate
+    from longvil.bench.report import counts_line, text_table
+    from longvil.bench.runner import run_benchmark
+    from longvil.io_utils import atomic_write_json
+    from longvil.methods import MethodSample
+
+    if args.keyframes:
+        raise LongvilError(
+            "--keyframes names one video's keyframes; it is for imitate, not bench run"
+        )
+    config = _pipeline_config(args)
+    samples = load_benchmark(
+        args.data, conditions=args.condition, levels=args.levels, limit=args.limit
+    )
+    runnable = [s for s in samples if s.has_video]
+    if len(runnable) < len(samples):
+        log.warning("%d sample(s) have no video file and are not run", len(samples) - len(runnable))
+    if not runnable:
+        raise LongvilError(f"{args.data}: no sample has its video (nothing to run)")
+    fn = MethodSample(args.method, config)
+    record = {
+        "method": args.method,
+        "data": str(args.data),
+        "conditions": list(args.condition),
+        "levels": args.levels,
+        "limit": args.limit,
+        "jobs": args.jobs,
+        "pipeline": config.model_dump(mode="json"),
+    }
+    summary = run_benchmark(
+        runnable,
+        args.out,
+        fn,
+        jobs=args.jobs,
+        retry_failed=args.retry_failed,
+        progress=not args.no_progress,
+        config=record,
+    )
+    print(
+        f"{summary.total} video(s): {summary.done} run, {summary.skipped} already finished, "
+        f"{summary.failed} failed; {summary.calls} model call(s), ${summary.cost_usd:.4f}, "
+        f"{summary.seconds:.1f} s"
+    )
+    for o in summary.outcomes:
+        if not o.ok:
+            print(f"  failed: {o.key}: {o.error}")
+    ev = evaluate(samples, args.out, "strict", args.method)
+    atomic_write_json(Path(args.out) / "scores.json", ev.to_json())
+    print(text_table([(ev.name, ev.summary)]), end="")
+    print(counts_line(ev.counts, ev.mode))
+    print(
+        f"wrote {args.out}/<id>_<condition>/Result.json, {args.out}/run.json, {args.out}/scores.json"
+    )
     return 0
 
 
@@ -530,6 +658,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_eval,
     _add_report,
     _add_synth,
+    _add_bench,
 ]
 
 

@@ -1,0 +1,104 @@
+"""Video-to-program methods under one harness (``--method``).
+
+A :class:`Method` turns one demonstration video and its object list into the published outputs
+(``Result.json`` and friends) in a folder.  LongVIL is ``longvil``; baselines register themselves
+here by name (a ``module:attribute`` string is imported on first use, so optional methods cost
+nothing until asked for).  An unknown name is a :class:`ConfigError` listing the valid ones.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from longvil.config import PipelineConfig
+from longvil.errors import ConfigError
+
+
+@dataclass
+class MethodRun:
+    """What a method reports about one video."""
+
+    calls: int = 0  # model calls not served by the cache
+    cost_usd: float = 0.0
+    action_sequences: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+class Method(Protocol):
+    name: str
+
+    def imitate(
+        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
+    ) -> MethodRun: ...
+
+
+MethodFactory = Callable[[PipelineConfig], Method]
+
+
+class LongvilMethod:
+    """LongVIL: keyframes → GetPlan → plan reflection → code generation → code reflection."""
+
+    name = "longvil"
+
+    def __init__(self, config: PipelineConfig) -> None:
+        self.config = config
+
+    def imitate(
+        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
+    ) -> MethodRun:
+        from longvil.agent.pipeline import Pipeline, imitate
+
+        res = imitate(video, objects, out_dir, pipeline=Pipeline(self.config, progress=progress))
+        u = res.trace.usage
+        return MethodRun(
+            calls=u.calls - u.cached_calls,
+            cost_usd=u.cost_usd,
+            action_sequences=list(res.result["action_sequences"]),
+            notes=list(res.plan.code_issues),
+        )
+
+
+_REGISTRY: dict[str, str | MethodFactory] = {"longvil": LongvilMethod}
+
+
+def register_method(name: str, factory: str | MethodFactory) -> None:
+    """Register a method factory (or a ``"module:attribute"`` path to one)."""
+    _REGISTRY[name] = factory
+
+
+def method_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def get_method(name: str, config: PipelineConfig) -> Method:
+    entry = _REGISTRY.get(name)
+    if entry is None:
+        raise ConfigError(f"unknown method {name!r} (valid: {', '.join(method_names())})")
+    if isinstance(entry, str):
+        module, _, attr = entry.partition(":")
+        entry = getattr(importlib.import_module(module), attr)
+        _REGISTRY[name] = entry
+    return entry(config)
+
+
+class MethodSample:
+    """A picklable ``bench run`` sample function: runs a method on one sample's video with **only**
+    its ``object_list``; returns (model calls not served by the cache, cost in USD)."""
+
+    def __init__(self, method: str, config: PipelineConfig) -> None:
+        self.method = method
+        self.config = config
+        get_method(method, config)  # fail fast on an unknown name
+
+    def __call__(self, sample: Any, out_dir: Path) -> tuple[int, float]:
+        video = getattr(sample, "video", None)
+        if video is None:
+            raise ConfigError(f"{getattr(sample, 'key', sample)}: the sample names no video")
+        run = get_method(self.method, self.config).imitate(
+            Path(video), list(sample.task.object_list), out_dir
+        )
+        return run.calls, run.cost_usd
