@@ -1,0 +1,206 @@
+"""Finding the named objects in a hand-free frame and telling same-coloured ones apart.
+
+Every chromatic name has a colour family; the family's mask gives candidate blobs.  Each blob's
+physical width follows from the table plane up to one unknown scale (the camera's height), which
+is found as the scale that makes the most blobs agree with their objects' catalog widths.  Then
+objects and blobs are matched by a cost of colour, size and silhouette (aspect, fill, curvature)
+— a chili is long and thin, a tomato round; a banana is bent, an ear of corn straight; a blue box
+is large, a hexagonal prism small.  White objects (the bowl) are found as the whitest compact
+region on the table, brown fixtures (the drawer) as the large dark-orange one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import linear_sum_assignment
+
+from longvil.perception.objects import Appearance, hue_distance
+from longvil.perception.segment import (
+    Blob,
+    Image,
+    Mask,
+    blob_of,
+    blobs,
+    color_mask,
+    dilate,
+    open_mask,
+    whiteness,
+)
+from longvil.perception.table import TablePlane
+
+#: Cost above which an object is left unassigned rather than matched to a poor blob.
+MAX_COST = 4.0
+
+
+@dataclass(frozen=True)
+class Detection:
+    name: str
+    blob: Blob
+    cost: float
+
+
+def blob_width_m(plane: TablePlane, b: Blob) -> float:
+    """Physical width of a blob at its bottom row, in plane units (camera heights)."""
+    sx, _ = plane.with_scale(1.0).local_scale(b.cx, float(b.y1 - 1))
+    return b.width * sx
+
+
+def _shape_cost(app: Appearance, b: Blob, width_m: float) -> float:
+    prior = app.shape
+    cost = 1.6 * abs(math.log(max(width_m, 1e-4) / prior.apparent_width))
+    cost += 1.5 * abs(math.log(max(b.aspect, 0.05) / prior.image_aspect()))
+    cost += 6.0 * abs(b.solidity - prior.solidity)
+    cost += 3.0 * abs(b.fill - prior.fill)
+    return cost
+
+
+def _color_cost(app: Appearance, pixels: npt.NDArray[np.uint8]) -> float:
+    if app.hue is None:
+        return 0.0
+    dh = float(np.median(hue_distance(pixels[:, 0], app.hue)))
+    v = float(np.median(pixels[:, 2]))
+    cost = dh / 6.0
+    if app.color in ("brown", "black") and v > 150:
+        cost += (v - 150) / 30.0
+    if app.color not in ("brown", "black") and v < 110:
+        cost += (110 - v) / 30.0
+    return cost
+
+
+def estimate_scale(
+    plane: TablePlane, pairs: Sequence[tuple[Appearance, Blob]]
+) -> tuple[float, int]:
+    """Camera height (metres per plane unit) that makes the most blobs agree with their objects'
+    widths: the mode of the implied scales (in log space), with the number that agree."""
+    logs = []
+    for app, b in pairs:
+        w = blob_width_m(plane, b)
+        if w > 0:
+            logs.append(math.log(app.shape.apparent_width / w))
+    if not logs:
+        return 1.0, 0
+    arr = np.array(logs)
+    best, best_n = float(np.median(arr)), 0
+    for c in arr:
+        near = np.abs(arr - c) <= 0.2
+        n = int(near.sum())
+        if n > best_n or (n == best_n and abs(c - np.median(arr)) < abs(best - np.median(arr))):
+            best, best_n = float(np.median(arr[near])), n
+    return float(math.exp(best)), best_n
+
+
+def _white_candidates(hsv: Image, table: Mask, min_area: int) -> list[Blob]:
+    w = whiteness(hsv)
+    inside = table & (hsv[..., 1] < 60)
+    if not inside.any():
+        return []
+    ref = float(np.median(w[table]))
+    mad = float(np.median(np.abs(w[table] - ref))) + 1.0
+    mask = (w > ref + max(12.0, 4.0 * mad)) & inside
+    mask = open_mask(mask, 1)
+    return [b for b in blobs(dilate(mask, 2), min_area)]
+
+
+def detect_objects(
+    hsv: Image,
+    apps: dict[str, Appearance],
+    plane: TablePlane,
+    table: Mask,
+    exclude: Mask,
+) -> tuple[dict[str, Detection], float, list[str]]:
+    """Match every named object to a blob of a hand-free frame.
+
+    Returns the detections, the camera-height scale (metres per plane unit) and notes."""
+    h, w = hsv.shape[:2]
+    min_area = max(12, (h * w) // 6000)
+    notes: list[str] = []
+    candidates: dict[str, list[Blob]] = {}
+    pixels: dict[tuple[str, int], npt.NDArray[np.uint8]] = {}
+    by_color: dict[str, list[str]] = {}
+    for name, app in apps.items():
+        by_color.setdefault(app.color, []).append(name)
+    for color, names in by_color.items():
+        app = apps[names[0]]
+        if app.hue is not None:
+            mask = color_mask(hsv, app) & ~exclude
+            cands = blobs(open_mask(mask, 1), min_area)
+        elif color in ("white", "grey", "unknown"):
+            cands = _white_candidates(hsv, table & ~exclude, min_area * 4)
+        else:
+            cands = []
+        cands = sorted(cands, key=lambda b: -b.area)[: len(names) + 6]
+        candidates[color] = cands
+        for i, b in enumerate(cands):
+            sub = hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask]
+            pixels[(color, i)] = sub
+    # the scale: every colour-compatible (object, blob) pair votes
+    pairs = [
+        (apps[n], b)
+        for color, names in by_color.items()
+        for n in names
+        for i, b in enumerate(candidates.get(color, []))
+        if _color_cost(apps[n], pixels[(color, i)]) < 1.5
+    ]
+    scale, agree = estimate_scale(plane, pairs)
+    if agree < 2:
+        notes.append(f"object scale from {agree} blob(s) only")
+    unit_plane = plane.with_scale(scale)
+    out: dict[str, Detection] = {}
+    for color, names in by_color.items():
+        cands = candidates.get(color, [])
+        if not cands:
+            notes.extend(f"{n}: no {color} region in the first frame" for n in names)
+            continue
+        cost = np.full((len(names), len(cands)), 50.0)
+        for i, n in enumerate(names):
+            for j, b in enumerate(cands):
+                wm = blob_width_m(unit_plane, b)
+                cost[i, j] = _shape_cost(apps[n], b, wm) + _color_cost(
+                    apps[n], pixels[(color, j)]
+                )
+        rows, cols = linear_sum_assignment(cost)
+        for i, j in zip(rows, cols, strict=True):
+            name = names[int(i)]
+            c = float(cost[i, j])
+            if c > MAX_COST * (1.5 if apps[name].hue is None else 1.0):
+                notes.append(f"{name}: best {color} region fits poorly (cost {c:.1f}); not placed")
+                continue
+            b = cands[int(j)]
+            if apps[name].hue is None:
+                b = _fill_hull(b, (h, w))
+            out[name] = Detection(name, b, c)
+        for n in names:
+            if n not in out and not any(n in s for s in notes):
+                notes.append(f"{n}: not found in the first frame")
+    # refine the scale from what was matched (movable objects measure best)
+    refined, n_ref = estimate_scale(
+        plane, [(apps[d.name], d.blob) for d in out.values() if not apps[d.name].static]
+    )
+    if n_ref >= 2:
+        scale = refined
+    return out, scale, notes
+
+
+def _fill_hull(b: Blob, shape: tuple[int, int]) -> Blob:
+    """A white container's footprint: the convex hull of its bright parts (its shaded inside
+    belongs to it too)."""
+    import cv2
+
+    ys, xs = np.nonzero(b.mask)
+    pts = np.stack([xs + b.x0, ys + b.y0], axis=1).astype(np.int32)
+    hull = cv2.convexHull(pts)
+    full = np.zeros(shape, dtype=np.uint8)
+    cv2.fillConvexPoly(full, hull, 1)
+    out = blob_of(full.astype(bool))
+    return out if out is not None else b
+
+
+def same_color_pairs(apps: dict[str, Appearance]) -> list[tuple[str, str]]:
+    names = sorted(apps)
+    return [(a, b) for a, b in itertools.combinations(names, 2) if apps[a].color == apps[b].color]

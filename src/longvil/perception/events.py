@@ -1,0 +1,242 @@
+"""From tracks to manipulation events: which object moved, when, and from where to where.
+
+A *move* is two consecutive rests of one object at different places: picked when the hand last
+touched it before its footprint emptied, put down when it was first seen still at the new place,
+settled when the hand had left it.  An object that left and never reappeared in view went where
+the hand let go of it — usually into a container whose walls or colour hide it (a blue block in
+the blue box); the hand's dwell after the pick says where.  Drawer events come from the tray's
+measured travel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from longvil.perception.tracking import Rest, Tracking
+
+
+@dataclass
+class Move:
+    obj: str
+    grasp: int  # video frame the hand took it
+    lift: int  # first frame its old place was seen empty
+    place: int  # first frame it stood still at the new place
+    settle: int  # frame the hand had left it there
+    src: Rest | None
+    dst: Rest | None  # None: never seen again at rest (see ``hidden_in``)
+    hidden_in: str | None = None  # container it vanished into, judged from the hand
+    release_xy: tuple[float, float] | None = None  # where the hand let go (analysed pixels)
+    notes: list[str] = field(default_factory=list)
+
+    kind: Literal["move"] = "move"
+
+    @property
+    def start(self) -> int:
+        return self.grasp
+
+    @property
+    def end(self) -> int:
+        return self.place
+
+    @property
+    def displacement_px(self) -> float:
+        if self.src is None or self.dst is None:
+            return math.nan
+        return math.hypot(self.dst.blob.cx - self.src.blob.cx, self.dst.blob.cy - self.src.blob.cy)
+
+    def describe(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "object": self.obj,
+            "grasp": self.grasp,
+            "lift": self.lift,
+            "place": self.place,
+            "settle": self.settle,
+        }
+        if self.src is not None:
+            out["from_px"] = [round(self.src.blob.cx, 1), round(self.src.blob.cy, 1)]
+        if self.dst is not None:
+            out["to_px"] = [round(self.dst.blob.cx, 1), round(self.dst.blob.cy, 1)]
+            out["displacement_px"] = round(self.displacement_px, 1)
+        if self.hidden_in is not None:
+            out["vanished_into"] = self.hidden_in
+        if self.notes:
+            out["notes"] = list(self.notes)
+        return out
+
+
+@dataclass
+class DrawerAction:
+    op: Literal["open", "close"]
+    start: int
+    end: int
+    travel_px: float
+
+    kind: Literal["drawer"] = "drawer"
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "action": self.op,
+            "start": self.start,
+            "end": self.end,
+            "tray_travel_px": round(self.travel_px, 1),
+        }
+
+
+Event = Move | DrawerAction
+
+
+def hand_dwells(tr: Tracking, min_gap_s: float = 0.25) -> list[int]:
+    """Frames where the hand stood still (minima of its smoothed speed, while it is in view)."""
+    tips = tr.hand_tip
+    n = len(tips)
+    if n < 3:
+        return []
+    from longvil.video.keyframes import fill_gaps, smooth
+
+    fx, fy = fill_gaps(tips[:, 0]), fill_gaps(tips[:, 1])
+    if fx is None or fy is None:
+        return []
+    filled = np.stack([fx, fy], axis=1)
+    step = max(1, tr.frames[1] - tr.frames[0]) if len(tr.frames) > 1 else 1
+    speed = np.r_[0.0, np.hypot(*np.diff(filled, axis=0).T)]
+    sm = smooth(speed, max(1.0, 0.1 * tr.fps / step))
+    seen = ~np.isnan(tips[:, 0])
+    out: list[int] = []
+    gap = max(1, round(min_gap_s * tr.fps / step))
+    for i in range(1, n - 1):
+        if not seen[i]:
+            continue
+        if sm[i] <= sm[i - 1] and sm[i] <= sm[i + 1] and sm[i] < np.percentile(sm[seen], 40):
+            if out and i - out[-1] < gap:
+                if sm[i] < sm[out[-1]]:
+                    out[-1] = i
+                continue
+            out.append(i)
+    return out
+
+
+def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
+    """The container (or open drawer) whose footprint contains the analysed pixel (x, y)."""
+    best, best_d = None, math.inf
+    for name, t in tr.tracks.items():
+        a = tr.appearances[name]
+        if not a.shape.container or not t.rests:
+            continue
+        if a.kind.value == "drawer":
+            if not tr.drawer_open_at(frame):
+                continue
+            box = tr.drawer_boxes.get("open")
+            if box is None:
+                continue
+            x0, y0, x1, y1 = box
+        else:
+            b = t.rests[0].blob
+            x0, y0, x1, y1 = b.x0, b.y0, b.x1, b.y1
+        pad = 0.15 * (x1 - x0)
+        if x0 - pad <= x <= x1 + pad and y0 - pad <= y <= y1 + pad:
+            d = math.hypot(x - 0.5 * (x0 + x1), y - 0.5 * (y0 + y1))
+            if d < best_d:
+                best, best_d = name, d
+    return best
+
+
+def _release_point(
+    tr: Tracking, dwells: list[int], after: int, before: int, src: Rest | None
+) -> tuple[int, tuple[float, float]] | None:
+    """The first hand dwell after ``after`` (video frame) and before ``before``, away from where
+    the object was picked."""
+    for i in dwells:
+        f = tr.frames[i]
+        if f <= after or f >= before:
+            continue
+        x, y = tr.hand_tip[i]
+        if src is not None:
+            if math.hypot(x - src.blob.cx, y - src.blob.cy) < 1.2 * math.sqrt(src.blob.area):
+                continue
+        return f, (float(x), float(y))
+    return None
+
+
+def manipulation_events(tr: Tracking) -> list[Event]:
+    """Every move and drawer action, in the order they began."""
+    events: list[Event] = []
+    dwells = hand_dwells(tr)
+    for name, t in tr.tracks.items():
+        if t.static:
+            continue
+        rests = t.rests
+        for a, b in zip(rests, rests[1:], strict=False):
+            if b.origin not in ("placed", "moved-nearby", "placed-retaken"):
+                continue
+            dep = next((d for d in tr.departures if d.rest is a), None)
+            lift = dep.frame if dep is not None else (a.end if a.end is not None else b.start)
+            grasp = dep.touched if dep is not None and dep.touched is not None else lift
+            events.append(Move(name, min(grasp, lift), lift, b.start, b.confirmed, a, b))
+        if t.state == "missing" and t.departed is not None:
+            dep = t.departed
+            later = [
+                d.frame for d in tr.departures if d.frame > dep.frame and d.obj != name
+            ] + [e.start for e in tr.drawer_events if e.start > dep.frame]
+            before = min(later) if later else tr.frames[-1] + 1
+            rel = _release_point(tr, dwells, dep.frame, before, dep.rest)
+            grasp = dep.touched if dep.touched is not None else dep.frame
+            mv = Move(name, min(grasp, dep.frame), dep.frame, dep.frame, dep.frame, dep.rest, None)
+            if rel is not None:
+                f, xy = rel
+                mv.place = mv.settle = f
+                mv.release_xy = xy
+                mv.hidden_in = _container_at(tr, xy[0], xy[1], f)
+                mv.notes.append(
+                    "never seen again at rest; the hand let go of it at "
+                    f"({xy[0]:.0f}, {xy[1]:.0f}) in frame {f}"
+                )
+            else:
+                mv.notes.append("never seen again at rest, and no hand dwell says where it went")
+            events.append(mv)
+    for e in tr.drawer_events:
+        events.append(DrawerAction(e.op, e.start, e.end, abs(e.after - e.before)))
+    # put-downs are confirmed reliably, pick-ups less so (a brief occlusion can look like one):
+    # order by the put-down, and no move starts before the previous one ended
+    events.sort(key=lambda e: (e.end, e.start))
+    prev_end = -1
+    for e in events:
+        if isinstance(e, Move) and e.grasp < prev_end:
+            e.notes.append(f"pick-up moved from frame {e.grasp} to after the previous action")
+            e.grasp = min(e.place, prev_end)
+            e.lift = max(e.lift, e.grasp)
+        prev_end = max(prev_end, e.end)
+    return events
+
+
+def moved_between(tr: Tracking, start: int, end: int) -> dict[str, float]:
+    """Objects whose rest changed between video frames ``start`` and ``end``, with the
+    displacement in analysed pixels (NaN when the new place is unknown)."""
+    out: dict[str, float] = {}
+    for name, t in tr.tracks.items():
+        if t.static:
+            continue
+        before = tr.last_rest_before(name, start)
+        after = tr.last_rest_before(name, end)
+        if before is None:
+            continue
+        if after is None or after is before:
+            if before.end is not None and start <= before.end < end and after is before:
+                out[name] = math.nan
+            continue
+        out[name] = math.hypot(after.blob.cx - before.blob.cx, after.blob.cy - before.blob.cy)
+    return out
+
+
+def track_arrays(tr: Tracking, name: str) -> npt.NDArray[np.float64]:
+    """(N, 2) footprint centres of ``name`` at every analysed frame (NaN while not at rest)."""
+    out = np.full((len(tr.frames), 2), np.nan)
+    for r in tr.tracks[name].rests:
+        for i, f in enumerate(tr.frames):
+            if r.confirmed <= f and (r.end is None or f <= r.end):
+                out[i] = (r.blob.cx, r.blob.cy)
+    return out

@@ -1,0 +1,259 @@
+"""Where a placed object came to rest, in the benchmark's terms: the reference object and the
+relation, each with a margin.
+
+Tests, in order:
+
+* **into** — the object's silhouette lies inside a container's (the bowl's or the box's outline,
+  or the open drawer's tray); its walls may hide part of it.
+* **top** — it stands on a block: centred over it, its bottom edge inside the block's
+  silhouette (on the block's top face), close to it on the table plane.
+* **left / right / front / behind** — on the table plane (:mod:`longvil.perception.table`), the
+  reference is the nearest object that stands alone (the paper's criterion: nearest to the
+  placement, containers allowed), the relation the dominant axis of the offset: *front* is
+  nearer the camera.
+
+The symbolic state (:class:`World`) remembers what stands on or in what, from the judgements
+made so far, so that a stacked or contained object is not taken as a horizontal reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from longvil.domain import ObjectKind, Relation
+from longvil.perception.segment import Blob
+from longvil.perception.tracking import Tracking
+
+#: A horizontal offset of the right size is 0.10 m; two objects closer than this stand on each
+#: other (seen on the table plane, a stacked object's bottom lies a few cm behind its base).
+TOP_MAX_DISTANCE = 0.075
+
+
+@dataclass
+class World:
+    """What the judgements so far say: supports (``table`` / ``on`` X / ``in`` X)."""
+
+    supports: dict[str, tuple[str, str | None]]
+
+    @staticmethod
+    def start(objects: list[str]) -> World:
+        return World({n: ("table", None) for n in objects})
+
+    def place(self, obj: str, relation: Relation, ref: str) -> None:
+        if relation is Relation.TOP:
+            self.supports[obj] = ("on", ref)
+        elif relation is Relation.INTO:
+            self.supports[obj] = ("in", ref)
+        else:
+            self.supports[obj] = ("table", None)
+
+    def has_on_top(self, name: str) -> bool:
+        return any(s == ("on", name) for s in self.supports.values())
+
+    def alone_on_table(self, name: str) -> bool:
+        return self.supports.get(name, ("table", None))[0] == "table" and not self.has_on_top(name)
+
+
+@dataclass
+class Candidate:
+    name: str
+    relation: Relation
+    distance_m: float
+    dx_m: float
+    dy_m: float
+    axis_margin: float  # (|major| − |minor|) / |offset|: 1 = exactly on an axis
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "reference": self.name,
+            "relation": self.relation.value,
+            "distance_m": round(self.distance_m, 3),
+            "offset_m": [round(self.dx_m, 3), round(self.dy_m, 3)],
+            "axis_margin": round(self.axis_margin, 2),
+        }
+
+
+@dataclass
+class Judgement:
+    obj: str
+    frame: int
+    relation: Relation | None
+    reference: str | None
+    margin: float  # how clearly this answer beats the next (0 = a tie)
+    test: str  # into | top | horizontal | none
+    candidates: list[Candidate] = field(default_factory=list)
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "object": self.obj,
+            "frame": self.frame,
+            "relation": None if self.relation is None else self.relation.value,
+            "reference": self.reference,
+            "margin": round(self.margin, 3),
+            "test": self.test,
+            "candidates": [c.describe() for c in self.candidates[:4]],
+            **self.details,
+        }
+
+
+def table_position(tr: Tracking, name: str, b: Blob) -> tuple[float, float]:
+    """Centre of an object standing on the table: its silhouette's bottom (the front edge of
+    its base) moved back by half its depth."""
+    app = tr.appearances[name]
+    if app.kind is ObjectKind.DRAWER:
+        closed = tr.drawer_boxes.get("closed")
+        bottom = float(closed[3]) if closed is not None else float(b.y1)
+    else:
+        bottom = float(b.y1) - 0.5
+    x, y = tr.plane.to_table(b.cx, bottom)
+    return x, y - 0.5 * app.shape.depth
+
+
+def _blob_at(tr: Tracking, name: str, frame: int) -> Blob | None:
+    r = tr.rest_at(name, frame)
+    if r is None:
+        return None
+    return r.blob
+
+
+#: How far (m, on the table plane) from a container's centre a contained object can be seen: the
+#: bowl's floor is 11 cm across, the box's inside 12.6 cm square; a relational place is 10 cm off.
+INTO_RADIUS = {"round": 0.065, "square": 0.075}
+
+
+def container_centre(tr: Tracking, name: str) -> tuple[float, float] | None:
+    """A container's centre on the table plane (from its first footprint)."""
+    t = tr.tracks[name]
+    if not t.rests:
+        return None
+    a = tr.appearances[name]
+    b = t.rests[0].blob
+    if a.shape.round:  # what a bowl shows best is its lit inside, near its floor
+        return tr.plane.to_table(b.cx, b.cy, 0.4 * a.shape.height)
+    return table_position(tr, name, b)
+
+
+def seen_position(tr: Tracking, name: str, b: Blob) -> tuple[float, float]:
+    """Where an object stands, from its silhouette's centre at half its height — what is left to
+    see of it when a container's wall hides its base."""
+    a = tr.appearances[name]
+    return tr.plane.to_table(b.cx, b.cy, 0.5 * a.shape.height + 0.005)
+
+
+def _into(tr: Tracking, obj: str, b: Blob, frame: int) -> tuple[str, float] | None:
+    """The container holding ``b``, with a margin (0–1: how far inside the limit it is)."""
+    best: tuple[str, float] | None = None
+    po = seen_position(tr, obj, b)
+    for name, t in tr.tracks.items():
+        a = tr.appearances[name]
+        if name == obj or not a.shape.container or not t.rests:
+            continue
+        if a.kind is ObjectKind.DRAWER:
+            if not tr.drawer_open_at(frame):
+                continue
+            box = tr.drawer_boxes.get("open")
+            if box is None:
+                continue
+            x0, y0, x1, y1 = (float(v) for v in box)
+            wx, wy = (x1 - x0) / 2.0, (y1 - y0) / 2.0
+            depth = 1.0 - max(abs(b.cx - (x0 + wx)) / wx, abs(b.cy - (y0 + wy)) / wy)
+            if depth > 0.1 and (best is None or depth > best[1]):
+                best = (name, depth)
+            continue
+        pc = container_centre(tr, name)
+        if pc is None:
+            continue
+        d = math.hypot(po[0] - pc[0], po[1] - pc[1])
+        limit = INTO_RADIUS["round" if a.shape.round else "square"]
+        if d >= limit:
+            continue
+        if not a.shape.round:
+            # seen over a wall, an object behind the box shows only its top, high on the box
+            cb = t.rests[0].blob
+            if b.y1 < cb.y0 + 0.22 * cb.height:
+                continue
+        margin = (limit - d) / limit
+        if best is None or margin > best[1]:
+            best = (name, margin)
+    return best
+
+
+def _top(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> tuple[str, float] | None:
+    """The block ``b`` stands on, with a margin (0–1)."""
+    po = table_position(tr, obj, b)
+    best: tuple[str, float] | None = None
+    for name in tr.objects:
+        a = tr.appearances[name]
+        if name == obj or a.kind is not ObjectKind.BLOCK or world.has_on_top(name):
+            continue
+        if world.supports.get(name, ("table", None))[0] == "in":
+            continue
+        rb = _blob_at(tr, name, frame)
+        if rb is None:
+            continue
+        overlap_x = min(b.x1, rb.x1) - max(b.x0, rb.x0)
+        if overlap_x < 0.5 * min(b.width, rb.width):
+            continue
+        # its bottom edge rests on the block's top face: inside the block's silhouette
+        inside = (b.y1 - rb.y0) / max(1.0, float(rb.height))
+        if not 0.1 <= inside <= 0.95:
+            continue
+        pr = table_position(tr, name, rb)
+        d = math.hypot(po[0] - pr[0], po[1] - pr[1])
+        if d > TOP_MAX_DISTANCE:
+            continue
+        margin = min(1.0, (TOP_MAX_DISTANCE - d) / TOP_MAX_DISTANCE + 0.5 * min(inside, 0.6))
+        if best is None or margin > best[1]:
+            best = (name, margin)
+    return best
+
+
+def horizontal_candidates(
+    tr: Tracking, world: World, obj: str, b: Blob, frame: int
+) -> list[Candidate]:
+    po = table_position(tr, obj, b)
+    out: list[Candidate] = []
+    for name in tr.objects:
+        if name == obj or not world.alone_on_table(name):
+            continue
+        a = tr.appearances[name]
+        if a.kind is ObjectKind.DRAWER:
+            continue  # nothing is put beside the drawer unit's centre: it is too big
+        rb = _blob_at(tr, name, frame)
+        if rb is None:
+            continue
+        pr = table_position(tr, name, rb)
+        dx, dy = po[0] - pr[0], po[1] - pr[1]
+        d = math.hypot(dx, dy)
+        if abs(dx) >= abs(dy):
+            rel = Relation.RIGHT if dx > 0 else Relation.LEFT
+        else:
+            rel = Relation.FRONT if dy > 0 else Relation.BEHIND
+        axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
+        out.append(Candidate(name, rel, d, dx, dy, axis))
+    out.sort(key=lambda c: c.distance_m)
+    return out
+
+
+def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgement:
+    """Reference and relation of ``obj`` standing as ``b`` at ``frame``."""
+    details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}
+    into = _into(tr, obj, b, frame)
+    if into is not None:
+        name, depth = into
+        return Judgement(obj, frame, Relation.INTO, name, depth, "into", [], details)
+    top = _top(tr, world, obj, b, frame)
+    if top is not None:
+        name, margin = top
+        return Judgement(obj, frame, Relation.TOP, name, margin, "top", [], details)
+    cands = horizontal_candidates(tr, world, obj, b, frame)
+    if not cands:
+        return Judgement(obj, frame, None, None, 0.0, "none", [], details)
+    first = cands[0]
+    ratio = cands[1].distance_m / max(first.distance_m, 1e-9) if len(cands) > 1 else 9.0
+    margin = min(1.0, max(0.0, (ratio - 1.0) / 0.4)) * min(1.0, first.axis_margin / 0.5)
+    details["reference_ratio"] = round(ratio, 2)
+    return Judgement(obj, frame, first.relation, first.name, margin, "horizontal", cands, details)
