@@ -145,6 +145,24 @@ def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
     return best
 
 
+def _release_at(tr: Tracking, dwells: list[int], lift: int, dst: Rest) -> int:
+    """When the hand let go of an object that came to rest as ``dst``: the last hand dwell at
+    that place before it was confirmed there (the object may be hidden between the release and
+    the confirmation, while the hand works next to it)."""
+    place = dst.start
+    b = dst.blob
+    reach = 1.2 * math.sqrt(max(1, b.area)) + 6.0
+    for i in dwells:
+        f = tr.frames[i]
+        if f <= lift or f > dst.confirmed:
+            continue
+        x, y = tr.hand_tip[i]
+        if math.hypot(x - b.cx, y - b.y0) <= reach or math.hypot(x - b.cx, y - b.cy) <= reach:
+            place = min(place, f) if f >= lift else place
+            break
+    return place
+
+
 def _release_point(
     tr: Tracking, dwells: list[int], after: int, before: int, src: Rest | None
 ) -> tuple[int, tuple[float, float]] | None:
@@ -176,7 +194,8 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             dep = next((d for d in tr.departures if d.rest is a), None)
             lift = dep.frame if dep is not None else (a.end if a.end is not None else b.start)
             grasp = dep.touched if dep is not None and dep.touched is not None else lift
-            events.append(Move(name, min(grasp, lift), lift, b.start, b.confirmed, a, b))
+            place = _release_at(tr, dwells, lift, b)
+            events.append(Move(name, min(grasp, lift), lift, place, b.confirmed, a, b))
         if t.state == "missing" and t.departed is not None:
             dep = t.departed
             later = [

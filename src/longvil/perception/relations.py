@@ -113,10 +113,11 @@ def table_position(tr: Tracking, name: str, b: Blob) -> tuple[float, float]:
 
 
 def _blob_at(tr: Tracking, name: str, frame: int) -> Blob | None:
-    r = tr.rest_at(name, frame)
-    if r is None:
-        return None
-    return r.blob
+    """Where ``name`` stood at ``frame`` (a rest that had begun by then and not yet ended)."""
+    for r in tr.tracks[name].rests:
+        if r.start <= frame and (r.end is None or frame <= r.end):
+            return r.blob
+    return None
 
 
 #: How far (m, on the table plane) from a container's centre a contained object can be seen: the

@@ -46,6 +46,11 @@ from longvil.perception.table import TablePlane, estimate_table_plane
 State = Literal["present", "missing", "hidden", "unseen"]
 #: seconds a new blob must stay still, clear of the hand, to count as an arrival
 CONFIRM_S = 0.2
+#: the least of an object (fraction of its silhouette) that shows it arrived: behind the box's
+#: wall only a sliver of a lying vegetable can be seen
+MIN_VISIBLE = 0.12
+#: how far from its lowest point (m) the hand reaches: what the occluder covers beyond is forearm
+HAND_RADIUS_M = 0.10
 #: fraction of a footprint's visible pixels that must keep the colour for the object to be there
 PRESENT_MATCH = 0.55
 ABSENT_MATCH = 0.25
@@ -121,6 +126,18 @@ class Candidate:
     last: int = 0  # last frame it was seen
     missed: int = 0  # frames it has not been seen since
     parked: Candidate | None = None  # where it stood still for long before it started to move
+    history: list[tuple[int, float, float]] = field(default_factory=list)
+
+    def arrived(self) -> int:
+        """The first frame from which it stayed near where it is now (partial occlusion by the
+        hand moves a silhouette's centre a little, so this is earlier than ``static_since``)."""
+        radius = 0.5 * math.sqrt(max(1, self.blob.area))
+        first = self.history[-1][0] if self.history else self.static_since
+        for f, x, y in reversed(self.history):
+            if math.hypot(x - self.blob.cx, y - self.blob.cy) > radius:
+                break
+            first = f
+        return min(first, self.static_since)
 
 
 @dataclass
@@ -422,7 +439,9 @@ class Tracker:
         lab[core] = -1
         self.frames.append(frame)
         self.hand_areas.append(float(core.sum()))
-        self.tips.append(_tip(core))
+        tip = _tip(core)
+        self.tips.append(tip)
+        hand = self._hand_region(occ, tip)
         touch_row: dict[str, bool] = {}
         masks = {g.key: lab == i for i, g in enumerate(self.group_list)}
         coloured = lab >= 0
@@ -464,10 +483,10 @@ class Tracker:
                 if holder is not None and holder in masks:
                     empty = empty | masks[holder]
                     cover = cover & ~masks[holder]
-            touch_row[tr.name] = self._update_present(tr, frame, occ, cover, own, empty)
+            touch_row[tr.name] = self._update_present(tr, frame, hand, cover, own, empty)
         self.touch_rows.append(touch_row)
         for g in self.group_list:
-            self._arrivals(g, frame, occ, masks[g.key])
+            self._arrivals(g, frame, occ, hand, masks[g.key])
         if self.drawer is not None and self._drawer_cols is not None:
             self._update_drawer(frame, occ, masks.get(self.apps[self.drawer].color))
 
@@ -598,7 +617,26 @@ class Tracker:
                 explained[bb.y0 : bb.y1, bb.x0 : bb.x1] |= bb.mask
         return dilate(explained, 2)
 
-    def _arrivals(self, g: Group, frame: int, occ: Mask, gmask: Mask) -> None:
+    def _hand_region(self, occ: Mask, tip: tuple[float, float]) -> Mask:
+        """The part of the occluder around the hand (its lowest point): what the hand can hold.
+        The forearm lying beside an object does not hold it."""
+        if math.isnan(tip[0]) or self.plane is None:
+            return np.zeros_like(occ)
+        sx, _ = self.plane.local_scale(tip[0], tip[1])
+        radius = HAND_RADIUS_M / max(sx, 1e-6)
+        h, w = occ.shape
+        r = int(math.ceil(radius))
+        x0, x1 = max(0, int(tip[0]) - r), min(w, int(tip[0]) + r + 1)
+        y0, y1 = max(0, int(tip[1]) - r), min(h, int(tip[1]) + r + 1)
+        out = np.zeros_like(occ)
+        if x0 >= x1 or y0 >= y1:
+            return out
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        disc = (xx - tip[0]) ** 2 + (yy - tip[1]) ** 2 <= radius**2
+        out[y0:y1, x0:x1] = occ[y0:y1, x0:x1] & disc
+        return out
+
+    def _arrivals(self, g: Group, frame: int, occ: Mask, hand: Mask, gmask: Mask) -> None:
         waiting = [
             self.tracks[n] for n in g.members if self.tracks[n].state in ("missing", "hidden", "unseen")
         ]
@@ -618,10 +656,10 @@ class Tracker:
         if g.clutter is not None:
             free &= ~g.clutter
         min_area = max(
-            8, int(0.3 * min(self.apps[t.name].area or 40.0 for t in waiting))
+            8, int(MIN_VISIBLE * min(self.apps[t.name].area or 40.0 for t in waiting))
         )
         comps = blobs(free, min_area)
-        occ_wide = dilate(occ, 1)
+        occ_wide = dilate(hand, 1)
         long_still = max(self.params.confirm_frames + 1, math.ceil(1.0 * self.fps / self.stride))
         new: list[Candidate] = []
         retaken: list[Candidate] = []
@@ -655,6 +693,7 @@ class Tracker:
                         if away > 0.6 * math.sqrt(parked.anchor.area):
                             retaken.append(parked)  # it is being carried off
                             cand.parked = None
+            cand.history = (prev.history if prev is not None else [])[-200:] + [(frame, c.cx, c.cy)]
             new.append(cand)
         # a candidate that stood still under the hand for a while and has been gone for a moment
         # was put down and taken again without the hand ever leaving it
@@ -721,12 +760,12 @@ class Tracker:
         ranked = sorted(waiting, key=score)
         for t in ranked:
             a = self.apps[t.name]
-            if a.area and not 0.3 <= c.area / a.area <= 3.0:
+            if a.area and not MIN_VISIBLE <= c.area / a.area <= 3.0:
                 continue
             origin = {"missing": "placed", "hidden": "rode-drawer", "unseen": "late"}[t.state]
             t.state = "present"
             t.absent_run = 0
-            t.rests.append(Rest(t.name, cand.static_since, frame, c, c, origin))
+            t.rests.append(Rest(t.name, cand.arrived(), frame, c, c, origin))
             return t.name
         return None
 
