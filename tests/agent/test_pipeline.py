@@ -27,6 +27,7 @@ from tests.agent.support import (
     recorded_getplan_reply,
     steps_of,
 )
+from tests.conftest import SAMPLE_VIDEO
 
 GT = [
     pick_place("green cuboid", "front", "blue hexagonalprism", [43, 75]),
@@ -485,6 +486,7 @@ def recorded_extractor(video: Path, completion: bool, *args: Any, **kwargs: Any)
     )
 
 
+@pytest.mark.skipif(not SAMPLE_VIDEO.is_file(), reason="../shared sample video absent")
 def test_bench_sample_function_passes_only_the_object_list(tmp_path: Path) -> None:
     import pickle
 

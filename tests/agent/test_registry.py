@@ -65,7 +65,11 @@ def test_vision_is_looked_up_in_its_module() -> None:
     import importlib.util
 
     assert tools.PLUGIN_MODULES["vision"] == "longvil.perception.backend"
-    if importlib.util.find_spec("longvil.perception.backend") is None:
+    try:
+        spec = importlib.util.find_spec("longvil.perception.backend")
+    except ModuleNotFoundError:  # not even the package yet
+        spec = None
+    if spec is None:
         with pytest.raises(
             ConfigError, match=r"unknown backend 'vision' \(valid for GetPlan: openai"
         ):
