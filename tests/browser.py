@@ -52,8 +52,9 @@ def render(path: Path, width: int = 1280, height: int = 2400) -> Rendered:
             " cells: document.querySelectorAll('td').length,"
             " videos: document.querySelectorAll('video').length,"
             " text: document.body.innerText,"
-            " images: [...document.images].map(i => ({alt: i.alt, complete: i.complete,"
-            "   w: i.naturalWidth, h: i.naturalHeight}))}"
+            " images: [...document.images].map(i => { const r = i.getBoundingClientRect();"
+            "   return {alt: i.alt, complete: i.complete, w: i.naturalWidth, h: i.naturalHeight,"
+            "   x: r.left + window.scrollX, y: r.top + window.scrollY, cw: r.width, ch: r.height}; })}"
         )
         png = driver.get_screenshot_as_png()
     finally:
@@ -71,6 +72,15 @@ def has_table_grid(shot: np.ndarray) -> bool:
     """The screenshot shows table borders: long runs of the border grey on some rows."""
     grey = np.all(np.abs(shot.astype(int) - (215, 219, 229)) < 12, axis=2)
     return bool((grey.sum(axis=1) > 200).sum() >= 6)
+
+
+def image_region(page: Rendered, index: int = 0) -> np.ndarray:
+    """The screenshot pixels where image ``index`` is drawn (clipped to the screenshot)."""
+    i = page.images[index]
+    x0, y0 = max(0, int(i["x"])), max(0, int(i["y"]))
+    x1 = min(page.screenshot.shape[1], int(i["x"] + i["cw"]))
+    y1 = min(page.screenshot.shape[0], int(i["y"] + i["ch"]))
+    return page.screenshot[y0:y1, x0:x1]
 
 
 def colourful_fraction(shot: np.ndarray) -> float:

@@ -304,7 +304,7 @@ def _run_imitate(args: argparse.Namespace) -> int:
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
     if args.method != "longvil":
-        return _run_method(args.method, config, args.video, objects, args.out)
+        return _run_method(args.method, config, args.video, objects, args.out, args.task)
     given = final = None
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
@@ -323,12 +323,27 @@ def _run_imitate(args: argparse.Namespace) -> int:
     )
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
-    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json")
+    report = _write_run_report(args.out, args.task)
+    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json, {report.name}")
     return 0
 
 
+def _write_run_report(out: Path, task_path: Path | None) -> Path:
+    """The run's report.html; with --task, after the run, it also shows the ground-truth diff."""
+    from longvil.bench.dataset import load_task
+    from longvil.bench.run_report import write_run_report
+
+    task = load_task(task_path) if task_path is not None else None
+    return write_run_report(out, task)
+
+
 def _run_method(
-    name: str, config: PipelineConfig, video: Path, objects: list[str], out: Path
+    name: str,
+    config: PipelineConfig,
+    video: Path,
+    objects: list[str],
+    out: Path,
+    task: Path | None = None,
 ) -> int:
     from longvil.methods import get_method
 
@@ -340,7 +355,8 @@ def _run_method(
     for note in run.notes:
         print(f"  note: {note}")
     print(f"model calls: {run.calls}, cost ${run.cost_usd:.4f}")
-    print(f"wrote {out / 'Result.json'}")
+    report = _write_run_report(out, task)
+    print(f"wrote {out / 'Result.json'}, {report.name}")
     return 0
 
 

@@ -101,4 +101,8 @@ class MethodSample:
         run = get_method(self.method, self.config).imitate(
             Path(video), list(sample.task.object_list), out_dir
         )
+        # Only now, with the method's outputs written, does the ground truth enter: the report.
+        from longvil.bench.run_report import write_run_report
+
+        write_run_report(out_dir, sample.task, title=getattr(sample, "key", None))
         return run.calls, run.cost_usd
