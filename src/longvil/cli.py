@@ -452,6 +452,47 @@ def _run_bench(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# demo
+
+
+def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="the whole job offline: real + synthetic videos -> programs -> scores -> report",
+        description=(
+            "Runs LongVIL with the offline vision backend (no network, no API key) on the real "
+            "LongVILBench sample and one synthetic task (clean and complex), scores the programs "
+            "and writes an HTML report."
+        ),
+    )
+    p.add_argument("--out", type=Path, default=Path("demo_out"), metavar="DIR")
+    p.add_argument("--jobs", type=_positive_int, default=1, metavar="N")
+    p.set_defaults(handler=_run_demo)
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from longvil.bench.report import text_table
+    from longvil.demo import run_demo
+
+    res = run_demo(args.out, progress=sys.stderr.isatty(), jobs=args.jobs)
+    m = res.methods[0]
+    print(f"longvil demo: {len(res.samples)} sample(s) in {res.data}")
+    for s in m.strict.samples:
+        print(
+            f"  {s.id}_{s.condition}: EMA {s.EMA:.0f}  FSA {s.FSA:.0f}  SMS {s.SMS:.3f}  ({s.status})"
+        )
+    print("strict metrics:")
+    print(text_table([(m.name, m.strict.summary)]), end="")
+    print("official metrics (published evaluate.py):")
+    print(text_table([(m.name, m.official.summary)], 3), end="")
+    if res.run.failed:
+        print(f"{res.run.failed} video(s) failed; see {res.predictions}/*/failure.json")
+    print(f"report: {res.report.resolve()}")
+    print(f"per-video reports: {res.predictions.resolve()}/<id>_<condition>/report.html")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # synth
 
 
@@ -675,6 +716,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_report,
     _add_synth,
     _add_bench,
+    _add_demo,
 ]
 
 

@@ -10,13 +10,11 @@ import pytest
 from longvil.bench.dataset import load_benchmark, load_task
 from longvil.cli import main
 from longvil.errors import DatasetError
-from tests.conftest import SAMPLE_ID, SHARED, write_json
+from tests.conftest import SAMPLE_DIR, SAMPLE_ID, write_json
 
 
 def test_shared_sample_loads_with_missing_complex_video(caplog: pytest.LogCaptureFixture) -> None:
-    root = SHARED / "longvilbench_sample"
-    if not root.is_dir():
-        pytest.skip("../shared absent")
+    root = SAMPLE_DIR.parent.parent  # ../shared, or the copy bundled in the package
     with caplog.at_level(logging.WARNING):
         samples = load_benchmark(root)
     assert [(s.id, s.condition) for s in samples] == [(SAMPLE_ID, "clean"), (SAMPLE_ID, "complex")]
