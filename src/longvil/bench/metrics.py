@@ -184,7 +184,10 @@ class StrictOutcome:
 
 
 def score_strict_blocks(task: TaskSample, blocks: Sequence[str], ref: Reference) -> StrictOutcome:
-    """Score code blocks against a task's reference (status ``ok`` or ``invalid``)."""
+    """Score code blocks against a task's reference (status ``ok``, ``invalid`` or, when the
+    ground truth itself cannot be interpreted, ``gt_invalid``)."""
+    if ref.error is not None or ref.final is None:
+        return StrictOutcome(0.0, 0.0, 0.0, "gt_invalid", ref.error or "no ground-truth state")
     located, error = actions_of_text(join_blocks(blocks))
     world = task_world(task)
     valid: list[Action] = []
@@ -203,7 +206,6 @@ def score_strict_blocks(task: TaskSample, blocks: Sequence[str], ref: Reference)
     if not valid and n_gt:
         return StrictOutcome(0.0, 0.0, 0.0, "invalid", "the prediction holds no actions", valid)
     ema = float(valid == gt)
-    assert ref.final is not None
     diffs = state_differences(world.state(), ref.final)
     return StrictOutcome(ema, sms, float(not diffs), "ok", "; ".join(diffs), valid)
 
