@@ -125,7 +125,11 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
     p.add_argument("--out", required=True, type=Path, metavar="FILE.html")
-    p.add_argument("--name", action="append", help="row name for each PRED (default: folder name)")
+    p.add_argument(
+        "--name",
+        action="append",
+        help="row name for each PRED (default: the method of its run.json, else the folder name)",
+    )
     p.add_argument(
         "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
     )
@@ -133,14 +137,15 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    from longvil.bench.bench_report import write_benchmark_report
+    from longvil.bench.bench_report import default_run_names, write_benchmark_report
     from longvil.bench.dataset import load_benchmark
     from longvil.bench.report import text_table
 
     names: list[str] = args.name or []
     if len(names) > len(args.pred):
         raise LongvilError("more --name than PRED folders")
-    preds = [(names[i] if i < len(names) else p.name, p) for i, p in enumerate(args.pred)]
+    defaults = default_run_names(args.pred)
+    preds = [(names[i] if i < len(names) else defaults[i], p) for i, p in enumerate(args.pred)]
     samples = load_benchmark(args.data, conditions=args.condition)
     methods = write_benchmark_report(samples, preds, args.data, args.out)
     print(text_table([(m.name, m.strict.summary) for m in methods]), end="")
@@ -173,6 +178,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     """The method and pipeline options ``imitate`` and ``bench run`` share."""
     p.add_argument(
         "--method", default="longvil", help="longvil (default), or a baseline: seedo, gpt4v"
+    )
+    p.add_argument(
+        "--method-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a baseline's own option (e.g. hand=right, planner_temperature=0); see docs/baselines.md",
     )
     p.add_argument(
         "--backend",
@@ -256,7 +267,12 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
     from pydantic import ValidationError
 
-    from longvil.config import PipelineConfig, VLMOptions, parse_role_overrides
+    from longvil.config import (
+        PipelineConfig,
+        VLMOptions,
+        parse_method_options,
+        parse_role_overrides,
+    )
     from longvil.errors import ConfigError
 
     try:
@@ -277,6 +293,7 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
             force_cache=args.force_cache,
             hands=args.hands,
             delta_frames=args.delta_frames,
+            method_options=parse_method_options(args.method_option),
             vlm=VLMOptions(
                 preset=args.preset,
                 model=args.model,
@@ -304,7 +321,11 @@ def _run_imitate(args: argparse.Namespace) -> int:
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
     if args.method != "longvil":
+        if args.keyframes:
+            raise LongvilError(f"--keyframes is for LongVIL; {args.method} selects its own frames")
         return _run_method(args.method, config, args.video, objects, args.out)
+    if config.method_options:
+        raise LongvilError("--method-option is for the baselines (seedo, gpt4v), not longvil")
     given = final = None
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
@@ -401,6 +422,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     fn = MethodSample(args.method, config)
     record = {
         "method": args.method,
+        "method_details": fn.details,
         "data": str(args.data),
         "conditions": list(args.condition),
         "levels": args.levels,

@@ -105,6 +105,8 @@ class PipelineConfig(BaseModel):
     delta_frames: int | None = Field(None, ge=1)
     condition: Literal["clean", "complex"] | None = None
     vlm: VLMOptions = Field(default_factory=VLMOptions)
+    #: options of a baseline method (``--method-option KEY=VALUE``; each method validates its own)
+    method_options: dict[str, str] = Field(default_factory=dict)
 
     @field_validator("roles")
     @classmethod
@@ -139,6 +141,17 @@ class PipelineConfig(BaseModel):
     def describe(self) -> dict[str, object]:
         """The configuration as written to ``trace.json`` (no secret is part of it)."""
         return self.model_dump(mode="json")
+
+
+def parse_method_options(items: list[str] | None) -> dict[str, str]:
+    """``["hand=right", "outlines=none"]`` → ``{"hand": "right", "outlines": "none"}``."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--method-option takes KEY=VALUE, not {item!r}")
+        out[key.strip().replace("-", "_")] = value.strip()
+    return out
 
 
 def parse_role_overrides(items: list[str] | None) -> dict[str, str]:

@@ -36,6 +36,14 @@ class Method(Protocol):
     ) -> MethodRun: ...
 
 
+def method_details(method: Method) -> dict[str, Any]:
+    """What a method says about itself for ``run.json`` (its variant, options, sampling): its
+    ``describe()`` when it has one, else only its name."""
+    describe = getattr(method, "describe", None)
+    details = describe() if callable(describe) else {}
+    return {"name": method.name, **(details if isinstance(details, dict) else {})}
+
+
 MethodFactory = Callable[[PipelineConfig], Method]
 
 
@@ -45,7 +53,15 @@ class LongvilMethod:
     name = "longvil"
 
     def __init__(self, config: PipelineConfig) -> None:
+        if config.method_options:
+            raise ConfigError(
+                "--method-option is for the baselines (seedo, gpt4v); longvil takes none "
+                f"(got {', '.join(sorted(config.method_options))})"
+            )
         self.config = config
+
+    def describe(self) -> dict[str, Any]:
+        return {"ablation": self.config.ablation.value, "backend": self.config.backend}
 
     def imitate(
         self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
@@ -62,7 +78,12 @@ class LongvilMethod:
         )
 
 
-_REGISTRY: dict[str, str | MethodFactory] = {"longvil": LongvilMethod}
+_REGISTRY: dict[str, str | MethodFactory] = {
+    "longvil": LongvilMethod,
+    # baselines, imported on first use (docs/baselines.md)
+    "seedo": "longvil.baselines.seedo:SeeDoMethod",
+    "gpt4v": "longvil.baselines.gpt4v:GPT4VMethod",
+}
 
 
 def register_method(name: str, factory: str | MethodFactory) -> None:
@@ -92,7 +113,8 @@ class MethodSample:
     def __init__(self, method: str, config: PipelineConfig) -> None:
         self.method = method
         self.config = config
-        get_method(method, config)  # fail fast on an unknown name
+        # fail fast on an unknown name or bad options; keep what it says about itself
+        self.details = method_details(get_method(method, config))
 
     def __call__(self, sample: Any, out_dir: Path) -> tuple[int, float]:
         video = getattr(sample, "video", None)

@@ -71,6 +71,7 @@ from longvil.agent.tools import (
     build_vlm,
     is_pick_place,
 )
+from longvil.agent.vlm_roles import config_cache, open_vlm
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, canonical_name
 from longvil.errors import ConfigError, LongvilError, ModelReplyError
@@ -78,7 +79,7 @@ from longvil.io_utils import atomic_write_json
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
 from longvil.vlm.base import VLM
-from longvil.vlm.cache import Cache, CachedVLM
+from longvil.vlm.cache import Cache
 
 log = logging.getLogger(__name__)
 
@@ -124,15 +125,16 @@ class Pipeline:
         if not self.config.cache:
             return None
         if self._cache is None:
-            self._cache = Cache(self.config.cache_dir)
+            self._cache = config_cache(self.config)
         return self._cache
 
     def vlm(self, backend: str) -> VLM:
         with self._vlm_lock:
             if backend not in self._vlms:
-                raw = self._given_vlms.get(backend) or build_vlm(backend, self.config)
+                given = self._given_vlms.get(backend)
+                raw = given or build_vlm(backend, self.config)
                 cache = self.cache if getattr(raw, "remote", False) else None
-                self._vlms[backend] = CachedVLM(raw, cache) if cache is not None else raw
+                self._vlms[backend] = open_vlm(backend, self.config, cache, raw)
             return self._vlms[backend]
 
     def role(self, role: str, backend: str | None = None) -> Any:
@@ -239,7 +241,7 @@ class Pipeline:
         try:
             return self._run(
                 Path(video),
-                _check_objects(objects),
+                check_objects(objects),
                 keyframes,
                 keyframes_final,
                 frames,
@@ -745,7 +747,8 @@ class Pipeline:
 # --------------------------------------------------------------------------------------------
 
 
-def _check_objects(objects: Sequence[str]) -> tuple[str, ...]:
+def check_objects(objects: Sequence[str]) -> tuple[str, ...]:
+    """The object list, stripped; an empty list or a name given twice is a :class:`ConfigError`."""
     names = [str(o).strip() for o in objects if str(o).strip()]
     if not names:
         raise ConfigError('the object list is empty (give --objects "a,b,c" or --task SAMPLE.json)')
@@ -892,6 +895,7 @@ __all__ = [
     "ImitateSample",
     "ImitationResult",
     "Pipeline",
+    "check_objects",
     "imitate",
     "read_object_list",
     "segment_of",

@@ -35,6 +35,7 @@ from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, Relation
 from longvil.errors import ConfigError
 from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
+from longvil.vlm.cache import Cache, CachedVLM
 
 
 def _schema_action() -> dict[str, Any]:
@@ -449,6 +450,23 @@ def register_vlm_backend(name: str, registry: Registry | None = None) -> None:
 
 # --------------------------------------------------------------------------------------------
 # VLM construction for the built-in model backends
+
+
+def open_vlm(
+    backend: str, config: PipelineConfig, cache: Cache | None = None, given: VLM | None = None
+) -> VLM:
+    """The VLM every method asks: ``given`` or :func:`build_vlm` from ``config.vlm``, wrapped in
+    the request cache when it is a remote (paid) model and ``cache`` is given."""
+    raw = given or build_vlm(backend, config)
+    if cache is not None and getattr(raw, "remote", False):
+        return CachedVLM(raw, cache)
+    return raw
+
+
+def config_cache(config: PipelineConfig) -> Cache | None:
+    """The request cache ``config`` asks for (``cache_dir``, else ``$LONGVIL_CACHE_DIR``), or
+    ``None`` with ``cache=False``."""
+    return Cache(config.cache_dir) if config.cache else None
 
 
 def build_vlm(backend: str, config: PipelineConfig, scripted: VLM | None = None) -> VLM:

@@ -158,6 +158,33 @@ def run_record(pred: Path) -> str:
     return "\n".join(parts) or '<p class="muted">no run record</p>'
 
 
+def run_method_name(pred: Path) -> str | None:
+    """The method a ``bench run`` folder holds (``config.method`` of its ``run.json``), or
+    ``None`` when the record is missing, unreadable or names none."""
+    try:
+        rec = json.loads((pred / RUN_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    config = rec.get("config") if isinstance(rec, dict) else None
+    method = config.get("method") if isinstance(config, dict) else None
+    return method if isinstance(method, str) and method.strip() else None
+
+
+def default_run_names(preds: Sequence[Path]) -> list[str]:
+    """Row names for prediction folders: each run's method (``longvil``, ``seedo``, ``gpt4v``)
+    from its ``run.json``, else the folder name; a method that several folders share is told
+    apart by the folder (``seedo (pred_a)``)."""
+    methods = [run_method_name(Path(p)) for p in preds]
+    names = [m or Path(p).name for m, p in zip(methods, preds, strict=True)]
+    out = []
+    for m, p, n in zip(methods, preds, names, strict=True):
+        if m is not None and names.count(n) > 1:
+            out.append(f"{m} ({Path(p).name if m != Path(p).name else p})")
+        else:
+            out.append(n)
+    return out
+
+
 def build_methods(
     samples: Sequence[BenchSample], preds: Sequence[tuple[str, Path]]
 ) -> list[Method]:

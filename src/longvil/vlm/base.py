@@ -159,7 +159,8 @@ class VLMRequest:
 
     ``role`` names the tool role (``GetPlan`` …) that asks; ``tags`` are routing hints (the steps
     a verification covers) sent as HTTP headers, never part of the cache key.  ``force_cache``
-    caches a call even when ``temperature > 0``.
+    caches a call even when ``temperature > 0``.  ``top_p`` (nucleus sampling) is sent only when
+    set, and only then part of the canonical request (so requests without it hash as before).
     """
 
     messages: tuple[Message, ...]
@@ -169,6 +170,7 @@ class VLMRequest:
     max_tokens: int = 1024
     force_cache: bool = False
     tags: Mapping[str, str] = field(default_factory=dict)
+    top_p: float | None = None
 
     @property
     def images(self) -> list[ImagePart]:
@@ -176,7 +178,7 @@ class VLMRequest:
 
     def canonical(self) -> dict[str, Any]:
         """The request as a JSON-able dict with images replaced by their hashes."""
-        return {
+        out: dict[str, Any] = {
             "role": self.role,
             "messages": [
                 {"role": m.role, "content": [p.canonical() for p in m.parts]} for m in self.messages
@@ -185,6 +187,9 @@ class VLMRequest:
             "temperature": float(self.temperature),
             "max_tokens": int(self.max_tokens),
         }
+        if self.top_p is not None:
+            out["top_p"] = float(self.top_p)
+        return out
 
     def hash(self, model: str = "") -> str:
         """SHA-256 of the canonical request and the model it goes to: the cache key and the

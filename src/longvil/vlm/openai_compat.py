@@ -336,6 +336,8 @@ class OpenAICompatVLM:
             "extra_headers": {f"X-Longvil-{k.title()}": v for k, v in request.tags.items()}
             | {"X-Longvil-Role": request.role},
         }
+        if request.top_p is not None:
+            kwargs["top_p"] = request.top_p
         if request.json_schema is not None and self._json_mode != "none":
             if self._json_mode == "schema":
                 kwargs["response_format"] = {

@@ -1,0 +1,231 @@
+"""The harness every baseline runs in: the same VLM, cache, cost accounting and outputs as LongVIL.
+
+A :class:`Session` is one video under one method.  It opens the video, builds the model exactly
+as the pipeline does (:func:`longvil.agent.vlm_roles.open_vlm`: ``--backend``, ``--base-url``,
+``--model``, ``--preset``, retries, timeouts, the request cache), records every call in a
+:class:`~longvil.baselines.records.BaselineTrace`, and :func:`run_session` writes the published
+outputs: ``Result.json`` (``{"action_sequences": [sentences], "code": [one block per step]}``,
+compiled from the method's steps by :func:`longvil.program.compile.compile_steps`),
+``trace.json`` and the method's pictures.  On failure only ``trace.json`` is written (with the
+error) and the error is raised.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from longvil.agent.frames import open_frames, video_fingerprint
+from longvil.agent.pipeline import check_objects
+from longvil.agent.steps import SharedFrames
+from longvil.agent.vlm_roles import config_cache, open_vlm
+from longvil.baselines.prompting import Turn
+from longvil.baselines.records import BaselineTrace, CallEntry, StepOutcome
+from longvil.config import PipelineConfig
+from longvil.domain import PlanStep
+from longvil.errors import ConfigError, LongvilError
+from longvil.io_utils import atomic_write_bytes, atomic_write_json
+from longvil.methods import MethodRun
+from longvil.program.compile import compile_steps
+from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
+from longvil.vlm.cache import Cache
+
+#: the backends that are a vision-language model (the baselines need one)
+MODEL_BACKENDS = ("openai", "replay", "scripted")
+
+
+class Session:
+    """One video under one baseline method."""
+
+    def __init__(
+        self,
+        method: str,
+        config: PipelineConfig,
+        video: Path,
+        objects: Sequence[str],
+        *,
+        variant: dict[str, Any],
+        options: dict[str, Any],
+        vlm: VLM | None = None,
+        cache: Cache | None = None,
+        progress: bool = False,
+    ) -> None:
+        if config.roles:
+            raise ConfigError(f"--role is for LongVIL's tool roles; {method} takes none")
+        if vlm is None and config.backend not in MODEL_BACKENDS:
+            raise ConfigError(
+                f"{method} asks a vision-language model: --backend must be one of "
+                f"{', '.join(MODEL_BACKENDS)}, not {config.backend!r}"
+            )
+        self.method = method
+        self.config = config
+        self.video = Path(video)
+        self.progress = progress
+        self.trace = BaselineTrace(
+            method=method,
+            variant=dict(variant),
+            video=str(video),
+            objects=[str(o) for o in objects],
+            config=config.describe(),
+            options=dict(options),
+        )
+        self.objects = check_objects(objects)
+        self.cache = cache if cache is not None else config_cache(config)
+        self._given_vlm = vlm
+        self._vlm: VLM | None = None
+        self._frames: SharedFrames | None = None
+        self.pictures: dict[str, bytes] = {}
+        self.files: dict[str, Any] = {}  # extra JSON files to write beside Result.json
+
+    # -- the video ----------------------------------------------------------------------------
+
+    @property
+    def frames(self) -> SharedFrames:
+        if self._frames is None:
+            self._frames = SharedFrames(open_frames(self.video))
+            if self.video.exists():
+                self.trace.video_sha256 = video_fingerprint(self.video)
+        return self._frames
+
+    def close(self) -> None:
+        if self._frames is not None:
+            inner = getattr(self._frames, "_inner", None)
+            close = getattr(inner, "close", None)
+            if callable(close):
+                close()
+
+    # -- the model ----------------------------------------------------------------------------
+
+    @property
+    def vlm(self) -> VLM:
+        if self._vlm is None:
+            self._vlm = open_vlm(self.config.backend, self.config, self.cache, self._given_vlm)
+        return self._vlm
+
+    def calls_left(self) -> int | None:
+        """Model calls ``--max-calls`` still allows (``None``: no limit)."""
+        if self.config.max_calls is None:
+            return None
+        return max(0, self.config.max_calls - len(self.trace.entries))
+
+    def image(
+        self, rgb: npt.NDArray[np.uint8], max_side: int, label: str | None = None
+    ) -> ImagePart:
+        return ImagePart.from_array(rgb, max_side, label, self.config.jpeg_quality)
+
+    def ask(
+        self,
+        role: str,
+        turns: Sequence[Turn],
+        images: Sequence[ImagePart] = (),
+        *,
+        temperature: float,
+        max_tokens: int,
+        top_p: float | None = None,
+        step: int | None = None,
+        frames: Sequence[int] = (),
+        fresh: bool = False,
+    ) -> tuple[VLMReply, CallEntry]:
+        """One model call: ``turns`` as messages, ``images`` appended to the last user turn.
+        ``fresh`` skips the request cache (a retry after an unusable reply)."""
+        messages: list[Message] = []
+        last_user = max(i for i, t in enumerate(turns) if t.speaker == "user")
+        for i, t in enumerate(turns):
+            parts: list[Part] = [TextPart(t.text)]
+            if i == last_user:
+                parts.extend(images)
+            messages.append(Message(t.speaker, tuple(parts)))
+        tags = {"steps": str(step)} if step is not None else {}
+        request = VLMRequest(
+            messages=tuple(messages),
+            role=role,
+            temperature=temperature,
+            max_tokens=max_tokens,
+            top_p=top_p,
+            force_cache=self.config.force_cache and not fresh,
+            tags=tags,
+        )
+        vlm = self.vlm
+        if fresh:
+            vlm = getattr(vlm, "inner", vlm)
+        reply = vlm.complete(request)
+        labels = [f"frame {f}" for f in frames]
+        entry = CallEntry(
+            seq=len(self.trace.entries) + 1,
+            role=role,
+            step=step,
+            frames=[int(f) for f in frames],
+            backend=reply.backend,
+            model=reply.model,
+            endpoint=vlm.endpoint,
+            request_hash=reply.request_hash,
+            temperature=temperature,
+            top_p=top_p,
+            max_tokens=max_tokens,
+            latency_s=round(reply.latency_s, 4),
+            prompt_tokens=reply.usage.prompt_tokens,
+            completion_tokens=reply.usage.completion_tokens,
+            cost_usd=round(reply.cost_usd, 8),
+            cached=reply.cached,
+            http_attempts=reply.http_attempts,
+            images=[
+                f"{labels[k]} {img.sha256[:12]}" if k < len(labels) else img.sha256[:12]
+                for k, img in enumerate(request.images)
+            ],
+            reply=reply.text,
+        )
+        self.trace.entries.append(entry)
+        return reply, entry
+
+
+Body = Callable[[Session], tuple[list[PlanStep], list[StepOutcome]]]
+
+
+def run_session(session: Session, body: Body, out_dir: Path) -> MethodRun:
+    """Run ``body`` (the method: steps in, outcomes for the trace) and write the outputs."""
+    out = Path(out_dir)
+    trace = session.trace
+    started = time.monotonic()
+    try:
+        steps, outcomes = body(session)
+    except LongvilError as exc:
+        trace.status, trace.error = "failed", str(exc)
+        trace.wall_s = round(time.monotonic() - started, 3)
+        trace.summarize()
+        _write(out, "trace.json", trace.model_dump(mode="json"))
+        raise
+    finally:
+        session.close()
+    trace.steps = outcomes
+    trace.wall_s = round(time.monotonic() - started, 3)
+    usage = trace.summarize()
+    blocks = compile_steps([s.atomic() for s in steps])
+    result = {"action_sequences": [s.sentence() for s in steps], "code": blocks}
+    _write(out, "Result.json", result)
+    _write(out, "trace.json", trace.model_dump(mode="json"))
+    for name, data in session.files.items():
+        _write(out, name, data)
+    for name, png in session.pictures.items():
+        try:
+            atomic_write_bytes(out / name, png)
+        except OSError as exc:
+            raise LongvilError(f"{out}: cannot write {name} ({exc.strerror or exc})") from None
+    return MethodRun(
+        calls=usage.calls - usage.cached_calls,
+        cost_usd=usage.cost_usd,
+        action_sequences=list(result["action_sequences"]),
+        notes=list(trace.notes),
+    )
+
+
+def _write(out: Path, name: str, data: Any) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(out / name, data)
+    except OSError as exc:
+        raise LongvilError(f"{out}: cannot write {name} ({exc.strerror or exc})") from None
