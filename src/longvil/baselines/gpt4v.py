@@ -102,7 +102,7 @@ class GPT4VMethod:
     def describe(self) -> dict[str, Any]:
         o = self.options
         return {
-            "variant": "GPT-4V for Robotics (Wake et al. 2023), re-implemented; three calls",
+            "summary": "GPT-4V for Robotics (Wake et al. 2023), re-implemented; three calls",
             "frames": (
                 f"{o.frames} evenly spaced, first and last included; short side <= {o.short_side}"
             ),

@@ -128,19 +128,16 @@ class MappedPlan:
     log: list[dict[str, Any]] = field(default_factory=list)
 
 
-_PREP_RE = re.compile(
-    r"^(?:(?:right\s+|directly\s+)?(?:near|above|over|into|inside|in|on|onto|to|at|next\s+to|"
-    r"close\s+to|beside|toward|towards|top\s+of|on\s+top\s+of)\s+)+",
-    re.I,
-)
-
-
 def _destination(text: str, objects: Sequence[str]) -> str | None:
-    """The object a MoveHand destination names (``"above the blue box"`` → ``blue box``)."""
-    t = _PREP_RE.sub("", text.strip().strip("<>")).strip()
-    t = re.sub(r"^the\s+", "", t, flags=re.I)
-    t = _PREP_RE.sub("", t).strip()
-    return resolve_mention(t, objects) if t else None
+    """The object a MoveHand destination names (``"above the blue box"`` → ``blue box``,
+    ``"left of the red cylinder"`` → ``red cylinder``): the longest tail of its words that is an
+    object of the list (the words before it — the direction — are not used)."""
+    words = text.strip().strip("<>").split()
+    for k in range(len(words)):
+        found = resolve_mention(" ".join(words[k:]), objects)
+        if found is not None:
+            return found
+    return None
 
 
 def _relation_for(ref: str) -> Relation:

@@ -93,7 +93,7 @@ class SeeDoMethod:
     def describe(self) -> dict[str, Any]:
         o = self.options
         return {
-            "variant": "SeeDo (Wang et al. 2024), re-implemented; single-image call chain",
+            "summary": "SeeDo (Wang et al. 2024), re-implemented; single-image call chain",
             "visual_prompt": f"{self.outlines.name}: {self.outlines.description}",
             "keyframes": (
                 f"speed minima of one hand ({o.hand}), sigma {o.sigma_frames:g} frames, "
