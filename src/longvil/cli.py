@@ -323,7 +323,7 @@ def _run_imitate(args: argparse.Namespace) -> int:
     if args.method != "longvil":
         if args.keyframes:
             raise LongvilError(f"--keyframes is for LongVIL; {args.method} selects its own frames")
-        return _run_method(args.method, config, args.video, objects, args.out)
+        return _run_method(args.method, config, args.video, objects, args.out, args.task)
     if config.method_options:
         raise LongvilError("--method-option is for the baselines (seedo, gpt4v), not longvil")
     given = final = None
@@ -344,12 +344,27 @@ def _run_imitate(args: argparse.Namespace) -> int:
     )
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
-    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json")
+    report = _write_run_report(args.out, args.task)
+    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json, {report.name}")
     return 0
 
 
+def _write_run_report(out: Path, task_path: Path | None) -> Path:
+    """The run's report.html; with --task, after the run, it also shows the ground-truth diff."""
+    from longvil.bench.dataset import load_task
+    from longvil.bench.run_report import write_run_report
+
+    task = load_task(task_path) if task_path is not None else None
+    return write_run_report(out, task)
+
+
 def _run_method(
-    name: str, config: PipelineConfig, video: Path, objects: list[str], out: Path
+    name: str,
+    config: PipelineConfig,
+    video: Path,
+    objects: list[str],
+    out: Path,
+    task: Path | None = None,
 ) -> int:
     from longvil.methods import get_method
 
@@ -361,7 +376,8 @@ def _run_method(
     for note in run.notes:
         print(f"  note: {note}")
     print(f"model calls: {run.calls}, cost ${run.cost_usd:.4f}")
-    print(f"wrote {out / 'Result.json'}")
+    report = _write_run_report(out, task)
+    print(f"wrote {out / 'Result.json'}, {report.name}")
     return 0
 
 
@@ -454,6 +470,47 @@ def _run_bench(args: argparse.Namespace) -> int:
     print(
         f"wrote {args.out}/<id>_<condition>/Result.json, {args.out}/run.json, {args.out}/scores.json"
     )
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# demo
+
+
+def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="the whole job offline: real + synthetic videos -> programs -> scores -> report",
+        description=(
+            "Runs LongVIL with the offline vision backend (no network, no API key) on the real "
+            "LongVILBench sample and one synthetic task (clean and complex), scores the programs "
+            "and writes an HTML report."
+        ),
+    )
+    p.add_argument("--out", type=Path, default=Path("demo_out"), metavar="DIR")
+    p.add_argument("--jobs", type=_positive_int, default=1, metavar="N")
+    p.set_defaults(handler=_run_demo)
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from longvil.bench.report import text_table
+    from longvil.demo import run_demo
+
+    res = run_demo(args.out, progress=sys.stderr.isatty(), jobs=args.jobs)
+    m = res.methods[0]
+    print(f"longvil demo: {len(res.samples)} sample(s) in {res.data}")
+    for s in m.strict.samples:
+        print(
+            f"  {s.id}_{s.condition}: EMA {s.EMA:.0f}  FSA {s.FSA:.0f}  SMS {s.SMS:.3f}  ({s.status})"
+        )
+    print("strict metrics:")
+    print(text_table([(m.name, m.strict.summary)]), end="")
+    print("official metrics (published evaluate.py):")
+    print(text_table([(m.name, m.official.summary)], 3), end="")
+    if res.run.failed:
+        print(f"{res.run.failed} video(s) failed; see {res.predictions}/*/failure.json")
+    print(f"report: {res.report.resolve()}")
+    print(f"per-video reports: {res.predictions.resolve()}/<id>_<condition>/report.html")
     return 0
 
 
@@ -681,6 +738,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_report,
     _add_synth,
     _add_bench,
+    _add_demo,
 ]
 
 
