@@ -15,7 +15,9 @@ SAMPLE_ID = "level2_6_blockmanipulation_5"
 _SHARED_SAMPLE = SHARED / "longvilbench_sample" / "level2" / SAMPLE_ID
 #: The real sample: from ../shared, else the copy bundled in the package for ``longvil demo``.
 BUNDLED_SAMPLE_ROOT = REPO / "src" / "longvil" / "data" / "longvilbench_sample"
-SAMPLE_DIR = _SHARED_SAMPLE if _SHARED_SAMPLE.is_dir() else BUNDLED_SAMPLE_ROOT / "level2" / SAMPLE_ID
+SAMPLE_DIR = (
+    _SHARED_SAMPLE if _SHARED_SAMPLE.is_dir() else BUNDLED_SAMPLE_ROOT / "level2" / SAMPLE_ID
+)
 SAMPLE_JSON = SAMPLE_DIR / f"{SAMPLE_ID}.json"
 SAMPLE_VIDEO = SAMPLE_DIR / f"{SAMPLE_ID}_clean.mp4"
 RECORDED = SHARED / "longvilbench_sample" / "recorded_gpt4o"

@@ -68,16 +68,13 @@ def test_three_calls_five_frames_published_sampling(env: Path, tmp_path: Path) -
     ]  # fmt: skip
     # the mapping: Put -> top; left/front cannot be expressed (they come out as top)
     assert result_actions(out) == GPT4V_ACTIONS
-    plan = read_json(out / "plan.json")
+    plan = read_json(out / "gpt4v_plan.json")
     assert plan["instruction"] == INSTRUCTION and len(plan["mapping"]) == 16
     assert trace["usage"]["calls"] == 3 and trace["method"] == "gpt4v"
     assert trace["variant"]["sampling"]["task_planner"]["top_p"] == 0.5
-    assert {p.name for p in out.iterdir()} >= {
-        "Result.json",
-        "trace.json",
-        "plan.json",
-        "frames.png",
-    }
+    written = {p.name for p in out.iterdir()}
+    assert written >= {"Result.json", "trace.json", "gpt4v_plan.json", "frames.png", "report.html"}
+    assert "plan.json" not in written  # that name is LongVIL's plan document
     for path in files_under(out, env):
         assert API_KEY.encode() not in path.read_bytes(), path
 

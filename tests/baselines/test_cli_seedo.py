@@ -79,6 +79,11 @@ def test_seedo_chain_over_http(env: Path, tmp_path: Path) -> None:
     }  # fmt: skip
     for path in files_under(out, env):
         assert API_KEY.encode() not in path.read_bytes(), path
+    # the run's report.html shows the variant, the frames with their outlines, the steps, calls
+    report = (out / "report.html").read_text()
+    assert "method seedo" in report and "ablation" not in report
+    assert "GroundingDINO" in report and "<h2>Steps</h2>" in report
+    assert "Hand speed and keyframes" in report and report.count("seedo.relation") == 3
 
 
 def test_the_visual_prompt_is_drawn_on_the_frames(env: Path, tmp_path: Path) -> None:

@@ -235,7 +235,7 @@ class GPT4VMethod:
             )
         mapped = map_task_sequence(seq, s.objects)
         s.trace.notes.extend(mapped.notes)
-        s.files["plan.json"] = {
+        s.files["gpt4v_plan.json"] = {
             "instruction": instruction,
             "environment": scene,
             "task_plan": plan,

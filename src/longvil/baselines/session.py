@@ -71,7 +71,7 @@ class Session:
             variant=dict(variant),
             video=str(video),
             objects=[str(o) for o in objects],
-            config=config.describe(),
+            config={"method": method, **config.describe()},
             options=dict(options),
         )
         self.objects = check_objects(objects)

@@ -140,6 +140,24 @@ def diff_section(task: TaskSample, result: dict[str, Any] | None) -> str:
     return summary + H.table(["#", "ground truth", "prediction", ""], rows, classes, left_cols=3)
 
 
+def outcome_section(steps: list[dict[str, Any]]) -> str:
+    """A baseline's steps (``trace.json``'s ``steps``): what each became, and why."""
+    rows, classes = [], []
+    for st in steps:
+        status = str(st.get("status", ""))
+        rows.append(
+            [
+                str(st.get("number", "")),
+                ",".join(str(f) for f in st.get("frames", [])),
+                H.esc(st.get("sentence", "")),
+                _tag_status(status),
+                H.esc("; ".join(st.get("problems", []))),
+            ]
+        )
+        classes.append("bad" if status == "rejected" else "")
+    return H.table(["#", "frames", "step", "status", "problems"], rows, classes, raw=True)
+
+
 def trace_section(trace: dict[str, Any]) -> str:
     rows = []
     for e in trace.get("entries", []):
@@ -154,13 +172,17 @@ def trace_section(trace: dict[str, Any]) -> str:
                 e.get("stage", ""),
                 e.get("role", ""),
                 e.get("backend", ""),
-                ",".join(str(s) for s in e.get("steps", [])),
+                ",".join(str(s) for s in e.get("steps") or ([e["step"]] if e.get("step") else [])),
                 e.get("verdict") or "",
                 "; ".join(e.get("changed", []))[:160],
                 f"{e.get('latency_s', 0.0):.2f}",
                 tokens,
                 "yes" if e.get("cached") else "",
-                (e.get("summary") or e.get("error") or "")[:200],
+                (
+                    e.get("summary")
+                    or e.get("error")
+                    or (json.dumps(e["parsed"]) if e.get("parsed") else "")
+                )[:200],
             ]
         )
     head = [
@@ -200,10 +222,17 @@ def render_run_report(
         f"objects: {H.esc(', '.join((trace or {}).get('objects') or (plan or {}).get('objects', [])))}",
     ]
     if cfg:
-        meta.append(
-            f"method {H.esc(cfg.get('method', 'longvil'))}, backend {H.esc(cfg.get('backend', '?'))}, "
-            f"ablation {H.esc(cfg.get('ablation', (plan or {}).get('ablation', '?')))}"
+        method = str(cfg.get("method", "longvil"))
+        ablation = (
+            f", ablation {H.esc(cfg.get('ablation', (plan or {}).get('ablation', '?')))}"
+            if method == "longvil"
+            else ""
         )
+        meta.append(f"method {H.esc(method)}, backend {H.esc(cfg.get('backend', '?'))}{ablation}")
+        variant = (trace or {}).get("variant") or {}
+        for key in ("summary", "visual_prompt", "frames", "keyframes"):
+            if variant.get(key):
+                meta.append(f"{H.esc(key.replace('_', ' '))}: {H.esc(variant[key])}")
     body.append("<p>" + " · ".join(meta) + "</p>")
     if result and result.get("action_sequences"):
         body.append(
@@ -217,13 +246,17 @@ def render_run_report(
             "Keyframes the planner saw",
             "keyframe strip with frame numbers",
         ),
+        (run_dir / "frames.png", "Frames the model saw", "frames sent to the model"),
         (run_dir / "keyframes" / "speed_plot.png", "Hand speed and keyframes", "speed plot"),
+        (run_dir / "speed_plot.png", "Hand speed and keyframes", "speed plot"),
     ]
     for path, heading, alt in pictures:
         if path.is_file():
             body.append(f"<h2>{H.esc(heading)}</h2>{H.img_file(path, alt)}")
     if plan:
         body.append("<h2>Plan, verdicts and corrections</h2>" + plan_section(plan))
+    elif trace and trace.get("steps"):
+        body.append("<h2>Steps</h2>" + outcome_section(trace["steps"]))
     if task is not None:
         body.append("<h2>Against the ground truth</h2>" + diff_section(task, result))
     program = run_dir / "program.py"
