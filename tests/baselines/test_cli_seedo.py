@@ -174,9 +174,11 @@ def test_hand_policy_option_and_bad_options(
         assert main(args(server, tmp_path / "b", "--method-option", "colour=red")) == 2
         assert main(args(server, tmp_path / "b", "--method-option", "outlines=sam2")) == 2
         assert main(args(server, tmp_path / "b", "--backend", "vision")) == 2
+        assert main(args(server, tmp_path / "b", "--keyframes", "0,43")) == 2
         assert server.count() == 0
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 4 and all(line.startswith("longvil: error: ") for line in err)
+    assert len(err) == 5 and all(line.startswith("longvil: error: ") for line in err)
+    assert "selects its own frames" in err[4]
     assert "hand" in err[0] and "has no option 'colour'" in err[1]
     assert "unknown outline provider 'sam2'" in err[2] and "--backend must be one of" in err[3]
 
