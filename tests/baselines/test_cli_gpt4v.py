@@ -150,3 +150,23 @@ def test_invented_objects_and_drawers(env: Path, tmp_path: Path) -> None:
     assert any("orange cube" in n for n in notes)
     assert any("'Wave' is not in the action list" in n for n in notes)
     assert any("no drawer" in n for n in notes)
+
+
+def test_the_installed_command_in_a_fresh_process(env: Path, tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    out = tmp_path / "out"
+    with ChatServer(gpt4v_responder) as server:
+        proc = subprocess.run(
+            [sys.executable, "-m", "longvil.cli", *args(server, out)],
+            capture_output=True, text=True, cwd=REPO, timeout=120,
+            env={**os.environ, "OPENAI_API_KEY": API_KEY, "LONGVIL_CACHE_DIR": str(env)},
+        )  # fmt: skip
+        assert server.roles() == ["gpt4v.video", "gpt4v.scene", "gpt4v.planner"]
+    assert proc.returncode == 0, proc.stderr
+    assert "gpt4v: 3 step(s)" in proc.stdout and "model calls: 3" in proc.stdout
+    assert result_actions(out) == GPT4V_ACTIONS
