@@ -469,7 +469,7 @@ class FrameRenderer:
 
 #: MP4 ``comment`` tag of every synthetic video: a hand tracker may key on it (MediaPipe finds the
 #: proxy hand only now and then; the skin tracker finds it everywhere).
-SYNTH_COMMENT = "longvil synth: rendered hand-and-forearm proxy; track it with --hands skin"
+SYNTH_COMMENT = "longvil synth: rendered hand-and-forearm proxy"
 
 
 _X264 = ["-crf", "20", "-preset", "veryfast", "-movflags", "+faststart"]
