@@ -187,8 +187,11 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--backend",
-        default="openai",
-        help="backend of the visual roles (openai, replay, scripted, vision, ...)",
+        help=(
+            "backend of the visual roles: vision (offline, no model; the default), openai (any "
+            "OpenAI-compatible server; the default with --preset/--model/--base-url and for the "
+            "baselines), replay (the default with --replay), scripted (with --script)"
+        ),
     )
     p.add_argument(
         "--role", action="append", metavar="ROLE=BACKEND", help="answer one role by another backend"
@@ -264,6 +267,21 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.set_defaults(handler=_run_imitate)
 
 
+def _backend_of(args: argparse.Namespace) -> str:
+    """``--backend``, else what the other options imply: a transcript replays, a script is
+    scripted, a model or a baseline asks an OpenAI-compatible server, and nothing at all runs
+    the offline vision backend."""
+    if args.backend:
+        return str(args.backend)
+    if args.replay is not None:
+        return "replay"
+    if args.script is not None:
+        return "scripted"
+    if args.preset or args.model or args.base_url or getattr(args, "method", "longvil") != "longvil":
+        return "openai"
+    return "vision"
+
+
 def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
     from pydantic import ValidationError
 
@@ -277,7 +295,7 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
 
     try:
         config = PipelineConfig(
-            backend=args.backend,
+            backend=_backend_of(args),
             roles=parse_role_overrides(args.role),
             ablation=args.ablation,
             batched=args.batched,

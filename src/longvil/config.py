@@ -85,7 +85,7 @@ class VLMOptions(BaseModel):
 class PipelineConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    backend: str = "openai"
+    backend: str = "vision"
     roles: dict[str, str] = Field(default_factory=dict)
     ablation: Ablation = Ablation.D
     batched: bool = False

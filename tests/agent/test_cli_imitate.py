@@ -363,7 +363,6 @@ def test_bad_options_fail_clearly(env: Path, tmp_path: Path, capsys: pytest.Capt
             assert n in err, err
 
     fails([*base, "--backend", "nonesuch"], "unknown backend 'nonesuch'", "openai")
-    fails([*base, "--backend", "vision"], "backend 'vision'")
     fails([*base, "--role", "Planner=openai"], "unknown role 'Planner'")
     fails([*base, "--keyframes", "0,9999"], "outside the video")
     fails(

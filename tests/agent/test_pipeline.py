@@ -443,7 +443,7 @@ def test_bad_inputs(frames: Any, tmp_path: Path) -> None:
     bad = Pipeline(PipelineConfig(backend="nonesuch", cache=False))
     with pytest.raises(
         ConfigError,
-        match=r"unknown backend 'nonesuch' \(valid for GetPlan: openai, replay, scripted\)",
+        match=r"unknown backend 'nonesuch' \(valid for GetPlan: openai, replay, scripted, vision\)",
     ):
         bad.run(VIDEO, OBJECTS, keyframes=[0], frames=frames)
 

@@ -28,7 +28,7 @@ def test_unknown_backend_lists_the_valid_ones() -> None:
     with pytest.raises(ConfigError) as err:
         REGISTRY.create("nope", "GetPlan", ctx)
     msg = str(err.value)
-    assert msg == "unknown backend 'nope' (valid for GetPlan: openai, replay, scripted)"
+    assert msg == "unknown backend 'nope' (valid for GetPlan: openai, replay, scripted, vision)"
     with pytest.raises(
         ConfigError,
         match=r"backend 'compiler' does not provide GetPlan \(it provides: GenerateCode, CorrectCode\)",
@@ -113,12 +113,14 @@ def test_role_overrides_and_role_backend() -> None:
         parse_role_overrides(["GetPlan"])
     cfg = PipelineConfig(backend="openai")
     assert cfg.role_backend("GenerateCode") == cfg.role_backend("CorrectCode") == "compiler"
-    assert PipelineConfig(code_verify="vlm").role_backend("CorrectCode") == "openai"
-    assert PipelineConfig(codegen="vlm").role_backend("CorrectCode") == "openai"
+    assert (
+        PipelineConfig(backend="openai", code_verify="vlm").role_backend("CorrectCode") == "openai"
+    )
+    assert PipelineConfig(backend="openai", codegen="vlm").role_backend("CorrectCode") == "openai"
     # a backend of the visual roles only (like vision) runs the default D without code roles
     vision = PipelineConfig(backend="vision")
     assert {vision.role_backend(r) for r in ("GenerateCode", "CorrectCode")} == {"compiler"}
-    assert PipelineConfig(codegen="vlm").role_backend("GenerateCode") == "openai"
+    assert PipelineConfig(backend="openai", codegen="vlm").role_backend("GenerateCode") == "openai"
     assert PipelineConfig(roles={"GetPlan": "vision"}).role_backend("GetPlan") == "vision"
     assert cfg.call_budget(3) == 10 and PipelineConfig(batched=True).call_budget(9) == 5
     assert PipelineConfig(max_calls=3).call_budget(9) == 3

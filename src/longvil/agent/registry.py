@@ -96,7 +96,9 @@ class Registry:
             return sorted(self._factories)
 
     def providers(self, role: str) -> list[str]:
-        """The backends that can answer ``role``."""
+        """The backends that can answer ``role`` (built-in plug-ins included)."""
+        for name in PLUGIN_MODULES:
+            self._load(name)
         with self._lock:
             return sorted(b for b, f in self._factories.items() if role in f)
 

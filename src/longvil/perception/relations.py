@@ -144,13 +144,18 @@ def seen_position(tr: Tracking, name: str, b: Blob) -> tuple[float, float]:
     return tr.plane.to_table(b.cx, b.cy, 0.5 * a.shape.height + 0.005)
 
 
-def _into(tr: Tracking, obj: str, b: Blob, frame: int) -> tuple[str, float] | None:
-    """The container holding ``b``, with a margin (0–1: how far inside the limit it is)."""
+def _into(
+    tr: Tracking, obj: str, b: Blob, frame: int, only: str | None = None
+) -> tuple[str, float] | None:
+    """The container holding ``b``, with a margin (0–1: how far inside the limit it is);
+    ``only`` restricts the test to one container."""
     best: tuple[str, float] | None = None
     po = seen_position(tr, obj, b)
     for name, t in tr.tracks.items():
         a = tr.appearances[name]
         if name == obj or not a.shape.container or not t.rests:
+            continue
+        if only is not None and name != only:
             continue
         if a.kind is ObjectKind.DRAWER:
             if not tr.drawer_open_at(frame):
@@ -182,11 +187,15 @@ def _into(tr: Tracking, obj: str, b: Blob, frame: int) -> tuple[str, float] | No
     return best
 
 
-def _top(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> tuple[str, float] | None:
-    """The block ``b`` stands on, with a margin (0–1)."""
+def _top(
+    tr: Tracking, world: World, obj: str, b: Blob, frame: int, only: str | None = None
+) -> tuple[str, float] | None:
+    """The block ``b`` stands on, with a margin (0–1); ``only`` restricts the test to one block."""
     po = table_position(tr, obj, b)
     best: tuple[str, float] | None = None
     for name in tr.objects:
+        if only is not None and name != only:
+            continue
         a = tr.appearances[name]
         if name == obj or a.kind is not ObjectKind.BLOCK or world.has_on_top(name):
             continue
@@ -258,3 +267,37 @@ def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgemen
     margin = min(1.0, max(0.0, (ratio - 1.0) / 0.4)) * min(1.0, first.axis_margin / 0.5)
     details["reference_ratio"] = round(ratio, 2)
     return Judgement(obj, frame, first.relation, first.name, margin, "horizontal", cands, details)
+
+
+def relation_to(
+    tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: str
+) -> Judgement:
+    """The relation of ``obj`` (standing as ``b`` at ``frame``) to one given reference: inside
+    it, on top of it, or the dominant table axis of the offset from it (with the axis margin)."""
+    details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}
+    if ref not in tr.tracks or ref == obj:
+        return Judgement(obj, frame, None, ref, 0.0, "none", [], details)
+    into = _into(tr, obj, b, frame, only=ref)
+    if into is not None:
+        return Judgement(obj, frame, Relation.INTO, ref, into[1], "into", [], details)
+    top = _top(tr, World({**world.supports, ref: ("table", None)}), obj, b, frame, only=ref)
+    if top is not None:
+        return Judgement(obj, frame, Relation.TOP, ref, top[1], "top", [], details)
+    rb = _blob_at(tr, ref, frame)
+    if rb is None:
+        last = tr.last_rest_before(ref, frame)
+        rb = last.blob if last is not None else None
+    if rb is None:
+        details["problem"] = f"the {ref} is not seen at rest"
+        return Judgement(obj, frame, None, ref, 0.0, "none", [], details)
+    pr = table_position(tr, ref, rb)
+    po = table_position(tr, obj, b)
+    dx, dy = po[0] - pr[0], po[1] - pr[1]
+    d = math.hypot(dx, dy)
+    if abs(dx) >= abs(dy):
+        rel = Relation.RIGHT if dx > 0 else Relation.LEFT
+    else:
+        rel = Relation.FRONT if dy > 0 else Relation.BEHIND
+    axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
+    cand = Candidate(ref, rel, d, dx, dy, axis)
+    return Judgement(obj, frame, rel, ref, min(1.0, axis / 0.5), "horizontal", [cand], details)

@@ -1,0 +1,200 @@
+"""One pass over a video: the tracking, the manipulation events, and each event's placement judged
+in the benchmark's terms — computed once per video and shared by the vision backend's roles.
+
+The analysis reads only the frames and the object list.  Frames are analysed at about
+:data:`ANALYSIS_FPS` frames per second, downscaled to :data:`ANALYSIS_MAX_SIDE` pixels on the long
+side (tracking needs silhouettes, not detail).  Every judgement is made against the symbolic state
+the judgements before it left (:class:`~longvil.perception.relations.World`): a block with
+something on it is no reference for *left of*, a block inside the box is not a support.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from longvil.domain import Action, PlanStep, Relation
+from longvil.errors import VideoError
+from longvil.perception.events import DrawerAction, Event, Move, manipulation_events
+from longvil.perception.relations import Judgement, World, judge
+from longvil.perception.segment import downscale
+from longvil.perception.tracking import Tracking, track
+
+#: analysed frames per second of video
+ANALYSIS_FPS = 15.0
+#: long side of an analysed frame (pixels)
+ANALYSIS_MAX_SIDE = 480
+
+
+@dataclass
+class PlannedEvent:
+    """One event and what it means for the plan."""
+
+    event: Event
+    judgement: Judgement | None
+    step: PlanStep | None
+    problems: tuple[str, ...]
+    world_before: World
+
+    @property
+    def start(self) -> int:
+        return self.event.start
+
+    @property
+    def end(self) -> int:
+        """The frame its result is best seen: the object settled, the hand gone."""
+        if isinstance(self.event, Move):
+            return max(self.event.settle, self.event.place)
+        return self.event.end
+
+    def describe(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"event": self.event.describe()}
+        if self.judgement is not None:
+            out["placement"] = self.judgement.describe()
+        if self.step is not None:
+            out["step"] = [str(a) for a in self.step.atomic()]
+        if self.problems:
+            out["problems"] = list(self.problems)
+        return out
+
+
+@dataclass
+class SceneAnalysis:
+    tracking: Tracking
+    planned: list[PlannedEvent]
+    seconds: float
+    notes: list[str] = field(default_factory=list)
+
+    def world_at(self, frame: int) -> World:
+        """The symbolic state the plan implies just before ``frame`` (supports only)."""
+        world = World.start(list(self.tracking.objects))
+        for p in self.planned:
+            if p.end < frame and p.step is not None:
+                world = _after(p.world_before, p)
+        return world
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "seconds": round(self.seconds, 2),
+            "tracking": self.tracking.describe(),
+            "events": [p.describe() for p in self.planned],
+            **({"notes": list(self.notes)} if self.notes else {}),
+        }
+
+
+def _after(before: World, p: PlannedEvent) -> World:
+    world = World(dict(before.supports))
+    if p.step is not None and isinstance(p.event, Move):
+        acts = p.step.atomic()
+        rel, ref = acts[-1].rel, acts[-1].obj
+        if rel is not None and ref is not None:
+            world.place(p.event.obj, rel, ref)
+    return world
+
+
+def _frames_of(video: str, frames: Any, stride: int) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
+    """Every ``stride``-th frame, downscaled: decoded in order from the file when there is one
+    (much faster than seeking), else read one by one from ``frames``."""
+    path = Path(video) if video else None
+    if path is not None and path.exists():
+        from longvil.video.io import open_video
+
+        with open_video(path) as reader:
+            for i, rgb in enumerate(reader):
+                if i % stride == 0:
+                    yield i, downscale(rgb, ANALYSIS_MAX_SIDE)
+        return
+    for i in range(0, int(frames.frame_count), stride):
+        yield i, downscale(frames.read(i), ANALYSIS_MAX_SIDE)
+
+
+def _with_progress(
+    it: Iterator[tuple[int, npt.NDArray[np.uint8]]], total: int, show: bool
+) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
+    if not show:
+        yield from it
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc="tracking objects", unit="frame", leave=False) as bar:
+        last = 0
+        for i, rgb in it:
+            yield i, rgb
+            bar.update(i - last)
+            last = i
+
+
+def plan_events(tr: Tracking, events: list[Event]) -> list[PlannedEvent]:
+    """Judge each event's placement against the state the earlier ones left."""
+    world = World.start(list(tr.objects))
+    out: list[PlannedEvent] = []
+    for e in events:
+        before = World(dict(world.supports))
+        if isinstance(e, DrawerAction):
+            action = Action.open() if e.op == "open" else Action.close()
+            step = PlanStep.single(action, [e.start, e.end], f"the drawer's tray {e.op}s")
+            out.append(PlannedEvent(e, None, step, (), before))
+            continue
+        world.supports[e.obj] = ("held", None)
+        judgement: Judgement | None = None
+        problems: tuple[str, ...] = ()
+        step: PlanStep | None = None
+        frames = [e.grasp, max(e.settle, e.place)]
+        if e.dst is not None:
+            judgement = judge(tr, world, e.obj, e.dst.blob, e.place)
+            if judgement.relation is not None and judgement.reference is not None:
+                step = PlanStep.pick_place(
+                    e.obj,
+                    judgement.reference,
+                    judgement.relation,
+                    frames,
+                    f"the {e.obj} moved and came to rest {judgement.relation.prose} the "
+                    f"{judgement.reference} (margin {judgement.margin:.2f})",
+                )
+            else:
+                problems = (f"the {e.obj} came to rest where no reference object is in view",)
+        elif e.hidden_in is not None:
+            step = PlanStep.pick_place(
+                e.obj,
+                e.hidden_in,
+                Relation.INTO,
+                frames,
+                f"the {e.obj} vanished where the hand let go of it, over the {e.hidden_in}",
+            )
+        else:
+            problems = (f"the {e.obj} was picked up and never seen at rest again",)
+        if step is not None:
+            acts = step.atomic()
+            rel, ref = acts[-1].rel, acts[-1].obj
+            if rel is not None and ref is not None:
+                world.place(e.obj, rel, ref)
+        else:
+            world.supports[e.obj] = ("table", None)
+        out.append(PlannedEvent(e, judgement, step, problems, before))
+    return out
+
+
+def analyse(
+    video: str, frames: Any, objects: tuple[str, ...], progress: bool | None = None
+) -> SceneAnalysis:
+    """Track ``objects`` through the video and judge every manipulation."""
+    t0 = time.perf_counter()
+    fps = float(frames.fps)
+    count = int(frames.frame_count)
+    if count <= 0 or not fps > 0:
+        raise VideoError(f"{video or 'video'}: no frames to analyse")
+    stride = max(1, round(fps / ANALYSIS_FPS))
+    first = frames.read(0)
+    scale = min(1.0, ANALYSIS_MAX_SIDE / max(first.shape[0], first.shape[1]))
+    show = sys.stderr.isatty() if progress is None else progress
+    it = _with_progress(_frames_of(video, frames, stride), count, show)
+    tr = track(it, list(objects), fps, count, stride, scale)
+    planned = plan_events(tr, manipulation_events(tr))
+    return SceneAnalysis(tr, planned, time.perf_counter() - t0, list(tr.notes))

@@ -1,0 +1,380 @@
+"""The offline ``vision`` backend: GetPlan, TemporalVerify, SpatialVerify and CorrectPlan from
+classical computer vision over the video — no network, no model.
+
+All four roles share one :class:`~longvil.perception.analysis.SceneAnalysis` per video (the
+objects tracked through it, the manipulation events, their placements judged on the table plane),
+computed on first use.  They look at it differently, as the paper's roles do:
+
+* **GetPlan** turns each manipulation event into a step — the object that moved, the reference
+  nearest to where it came to rest (static objects and containers preferred), the relation — and
+  gives the step the frames from its pick-up to the moment the hand had left it, bracketed by the
+  keyframes around them.
+* **TemporalVerify** asks, of the step's frames only, which objects' resting places changed: *yes*
+  when the step's object moved and nothing else did, *no* (with the step that was seen instead)
+  when it did not move.
+* **SpatialVerify** measures, on the span's last frame, the relation of the picked object to the
+  step's reference — inside it, on top of it, or the dominant table axis of the offset — with a
+  margin.
+* **CorrectPlan** takes the evidence: the step the temporal check saw, or a fresh judgement of the
+  placement on the settled frame.
+
+Every answer carries its evidence (frames, displacements, relation margins) into ``trace.json``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from longvil.agent.parse import Label, ParsedStep
+from longvil.agent.registry import REGISTRY, BackendContext
+from longvil.agent.roles import (
+    Evidence,
+    PlanCorrection,
+    PlanFlag,
+    PlanProposal,
+    Scene,
+    SpatialItem,
+    SpatialResult,
+    SpatialVerdict,
+    TemporalItem,
+    TemporalResult,
+    TemporalVerdict,
+)
+from longvil.domain import Op, PlanStep, Relation
+from longvil.perception.analysis import PlannedEvent, SceneAnalysis, analyse
+from longvil.perception.events import DrawerAction, Move, moved_between
+from longvil.perception.relations import Judgement, judge, relation_to
+from longvil.perception.segment import Blob
+
+#: a spatial answer with an axis margin below this is reported, with a note, as uncertain
+MIN_MARGIN = 0.15
+
+
+# --------------------------------------------------------------------------------------------
+# The shared analysis (one per video and object list)
+
+
+class _AnalysisCache:
+    def __init__(self, size: int = 4) -> None:
+        self.size = size
+        self._items: list[tuple[Any, tuple[str, ...], SceneAnalysis]] = []
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def _key(scene: Scene) -> Any:
+        """A video file is known by its path, size and modification time (so ablations run in
+        one process share the analysis); anything else by the frame source's identity."""
+        p = Path(scene.video) if scene.video else None
+        if p is not None and p.is_file():
+            st = p.stat()
+            return (str(p.resolve()), st.st_size, st.st_mtime_ns)
+        return id(scene.frames)
+
+    def get(self, scene: Scene) -> SceneAnalysis:
+        key = self._key(scene)
+        with self._lock:
+            for k, objects, a in self._items:
+                if k == key and objects == scene.objects:
+                    return a
+            a = analyse(scene.video, scene.frames, scene.objects)
+            self._items.append((key, scene.objects, a))
+            del self._items[: -self.size]
+            return a
+
+
+ANALYSES = _AnalysisCache()
+
+
+def analysis_of(scene: Scene) -> SceneAnalysis:
+    """The scene's analysis (computed on first use, then shared by the roles)."""
+    return ANALYSES.get(scene)
+
+
+def _bracket(keyframes: Sequence[int], start: int, end: int) -> list[int]:
+    """The step's frames: its start and end, with the keyframes between them."""
+    inside = [k for k in keyframes if start < k < end]
+    return sorted({start, *inside, end})
+
+
+# --------------------------------------------------------------------------------------------
+# GetPlan
+
+
+class VisionGetPlan:
+    """Steps from the tracked manipulation events."""
+
+    def get_plan(self, scene: Scene, keyframes: Sequence[int]) -> PlanProposal:
+        a = analysis_of(scene)
+        ks = sorted(keyframes)
+        steps: list[ParsedStep] = []
+        for p in a.planned:
+            frames = _bracket(ks, p.start, p.end)
+            source = _source(p)
+            if p.step is None:
+                steps.append(ParsedStep(source, None, p.problems))
+            else:
+                steps.append(ParsedStep(source, p.step.model_copy(update={"frames": frames})))
+        summary = (
+            f"{len(a.planned)} manipulation event(s) from {len(a.tracking.frames)} analysed "
+            f"frames in {a.seconds:.1f} s"
+        )
+        return PlanProposal(steps, Evidence(summary=summary, data=a.describe()))
+
+
+def _source(p: PlannedEvent) -> str:
+    e = p.event
+    if isinstance(e, DrawerAction):
+        return f"frames {e.start}-{e.end}: the drawer {'opens' if e.op == 'open' else 'closes'}"
+    where = f"frames {e.grasp}-{p.end}: the {e.obj} moves"
+    if p.judgement is not None and p.judgement.relation is not None:
+        return f"{where} to {p.judgement.relation.prose} the {p.judgement.reference}"
+    return where
+
+
+# --------------------------------------------------------------------------------------------
+# TemporalVerify
+
+
+def _span_events(a: SceneAnalysis, lo: int, hi: int) -> list[PlannedEvent]:
+    """Events that overlap frames ``lo``..``hi``, the most overlapping first."""
+
+    def overlap(p: PlannedEvent) -> int:
+        return min(hi, p.end) - max(lo, p.start)
+
+    hits = [p for p in a.planned if overlap(p) >= 0]
+    return sorted(hits, key=overlap, reverse=True)
+
+
+class VisionTemporalVerify:
+    """Did the step's object move within the step's frames, and nothing else?"""
+
+    def verify(self, scene: Scene, items: Sequence[TemporalItem]) -> TemporalResult:
+        a = analysis_of(scene)
+        verdicts: dict[int, TemporalVerdict] = {}
+        data: dict[str, Any] = {}
+        for item in items:
+            v, d = self._one(a, item)
+            verdicts[item.number] = v
+            data[str(item.number)] = d
+        labels = ", ".join(f"{n}: {v.label.value}" for n, v in sorted(verdicts.items()))
+        return TemporalResult(verdicts, Evidence(summary=labels, data=data))
+
+    def _one(self, a: SceneAnalysis, item: TemporalItem) -> tuple[TemporalVerdict, dict[str, Any]]:
+        tr = a.tracking
+        frames = sorted(item.frames) or [0]
+        slack = 2 * max(1, tr.frames[1] - tr.frames[0]) if len(tr.frames) > 1 else 2
+        lo, hi = frames[0] - slack, frames[-1] + slack
+        acts = item.step.atomic()
+        data: dict[str, Any] = {"frames": [lo, hi]}
+        if acts[0].op in (Op.OPEN, Op.CLOSE):
+            ops = [e.op for e in tr.drawer_events if e.end >= lo and e.start <= hi]
+            data["drawer_events"] = ops
+            want = acts[0].op.value
+            if want in ops:
+                return TemporalVerdict(
+                    item.number, Label.YES, f"the drawer's tray {want}s in frames {lo}-{hi}"
+                ), data
+            observed = self._observed(a, lo, hi)
+            text = f"no drawer {want} in frames {lo}-{hi}" + (f" (seen: {ops})" if ops else "")
+            return TemporalVerdict(item.number, Label.NO, text, observed=observed), data
+        obj = str(acts[0].obj)
+        moved = moved_between(tr, lo, hi)
+        data["moved_px"] = {k: (None if math.isnan(v) else round(v, 1)) for k, v in moved.items()}
+        others = sorted(k for k in moved if k != obj)
+        if obj in moved:
+            if not others:
+                rel = self._relation(a, item)
+                return TemporalVerdict(
+                    item.number,
+                    Label.YES,
+                    f"the {obj} left its place in frames {lo}-{hi} and nothing else moved",
+                    relation=rel,
+                ), data
+            return TemporalVerdict(
+                item.number,
+                Label.UNCLEAR,
+                f"the {obj} moved in frames {lo}-{hi}, and so did: {', '.join(others)}",
+            ), data
+        observed = self._observed(a, lo, hi)
+        seen = f"; what moved: {', '.join(others)}" if others else "; nothing moved"
+        return TemporalVerdict(
+            item.number,
+            Label.NO,
+            f"the {obj} did not leave its place in frames {lo}-{hi}{seen}",
+            observed=observed,
+        ), data
+
+    @staticmethod
+    def _observed(a: SceneAnalysis, lo: int, hi: int) -> PlanStep | None:
+        for p in _span_events(a, lo, hi):
+            if p.step is not None:
+                return p.step
+        return None
+
+    @staticmethod
+    def _relation(a: SceneAnalysis, item: TemporalItem) -> Relation | None:
+        for p in _span_events(a, min(item.frames), max(item.frames)):
+            if isinstance(p.event, Move) and p.step is not None:
+                return p.step.atomic()[-1].rel
+        return None
+
+
+# --------------------------------------------------------------------------------------------
+# SpatialVerify
+
+
+def _blob_near(a: SceneAnalysis, obj: str, frame: int) -> tuple[Blob, int] | None:
+    """Where ``obj`` rests at ``frame`` — or, if it is still being put down, where it first rests
+    within a second after it."""
+    tr = a.tracking
+    if obj not in tr.tracks:
+        return None
+    r = tr.rest_at(obj, frame)
+    if r is not None:
+        return r.blob, frame
+    soon = frame + int(round(tr.fps))
+    for r in tr.tracks[obj].rests:
+        if frame <= r.start <= soon:
+            return r.blob, max(frame, r.confirmed)
+    return None
+
+
+def _vanished_into(a: SceneAnalysis, obj: str, frame: int) -> str | None:
+    for p in a.planned:
+        e = p.event
+        if isinstance(e, Move) and e.obj == obj and e.dst is None and e.hidden_in is not None:
+            if abs(p.end - frame) <= 2 * a.tracking.fps:
+                return e.hidden_in
+    return None
+
+
+class VisionSpatialVerify:
+    """The relation of the picked object to the step's reference on the span's last frame."""
+
+    def verify(self, scene: Scene, items: Sequence[SpatialItem]) -> SpatialResult:
+        a = analysis_of(scene)
+        verdicts: dict[int, SpatialVerdict] = {}
+        data: dict[str, Any] = {}
+        for item in items:
+            v, d = self._one(a, item)
+            verdicts[item.number] = v
+            data[str(item.number)] = d
+        summary = ", ".join(
+            f"{n}: {v.relation.value if v.relation else 'none'}" for n, v in sorted(verdicts.items())
+        )
+        return SpatialResult(verdicts, Evidence(summary=summary, data=data))
+
+    def _one(self, a: SceneAnalysis, item: SpatialItem) -> tuple[SpatialVerdict, dict[str, Any]]:
+        obj, ref = item.obj, item.reference
+        seen = _blob_near(a, obj, item.frame)
+        if seen is None:
+            inside = _vanished_into(a, obj, item.frame)
+            if inside is not None:
+                text = f"the {obj} vanished into the {inside}"
+                rel = Relation.INTO if inside == ref else None
+                problems = () if rel else (f"it went into the {inside}, not near the {ref}",)
+                return SpatialVerdict(
+                    item.number, rel, obj, ref if rel else inside, text, problems
+                ), {"vanished_into": inside}
+            return SpatialVerdict(
+                item.number,
+                None,
+                obj,
+                ref,
+                problems=(f"the {obj} is not seen at rest around frame {item.frame}",),
+            ), {"frame": item.frame}
+        blob, frame = seen
+        world = a.world_at(frame)
+        j = relation_to(a.tracking, world, obj, blob, frame, ref)
+        data = {"frame": frame, **j.describe()}
+        if j.relation is None:
+            problems = (str(j.details.get("problem", f"no relation to the {ref}")),)
+            return SpatialVerdict(item.number, None, obj, ref, problems=problems), data
+        text = f"the {obj} is {j.relation.prose} the {ref} (margin {j.margin:.2f}, frame {frame})"
+        problems = () if j.margin >= MIN_MARGIN else (f"uncertain: margin {j.margin:.2f}",)
+        return SpatialVerdict(item.number, j.relation, obj, ref, text, problems), data
+
+
+# --------------------------------------------------------------------------------------------
+# CorrectPlan
+
+
+class VisionCorrectPlan:
+    """Replace a doubtful step by what the evidence shows."""
+
+    def correct(
+        self, scene: Scene, plan: Sequence[PlanStep | None], flags: Sequence[PlanFlag]
+    ) -> PlanCorrection:
+        a = analysis_of(scene)
+        out: dict[int, ParsedStep] = {}
+        data: dict[str, Any] = {}
+        for flag in flags:
+            new, why = self._one(a, flag)
+            data[str(flag.number)] = why
+            if new is not None:
+                out[flag.number] = ParsedStep(why, new)
+        summary = f"{len(out)} of {len(flags)} flagged step(s) corrected"
+        return PlanCorrection(out, Evidence(summary=summary, data=data))
+
+    def _one(self, a: SceneAnalysis, flag: PlanFlag) -> tuple[PlanStep | None, str]:
+        t, s = flag.temporal, flag.spatial
+        if t is not None and t.label is Label.NO and t.observed is not None:
+            frames = flag.step.frames if flag.step is not None else list(flag.frames)
+            return (
+                t.observed.model_copy(update={"frames": frames}),
+                f"the temporal check saw another action: {t.observed.description}",
+            )
+        step = flag.step
+        if step is None or len(step.atomic()) != 2 or s is None:
+            return None, "no evidence for a different step: kept"
+        obj = str(step.atomic()[0].obj)
+        frame = flag.frames[-1] if flag.frames else (step.frames[-1] if step.frames else 0)
+        seen = _blob_near(a, obj, frame)
+        if seen is None:
+            return None, f"the {obj} is not seen at rest on frame {frame}: kept"
+        blob, f = seen
+        j: Judgement = judge(a.tracking, a.world_at(f), obj, blob, f)
+        if j.relation is None or j.reference is None:
+            return None, "no reference in view on the settled frame: kept"
+        new = PlanStep.pick_place(
+            obj,
+            j.reference,
+            j.relation,
+            step.frames,
+            f"re-judged on frame {f}: {j.relation.prose} the {j.reference} (margin {j.margin:.2f})",
+        )
+        if new.atomic() == step.atomic():
+            return None, "the settled frame confirms the step: kept"
+        return new, f"re-judged on frame {f}: {new.description}"
+
+
+def _register() -> None:
+    def factory(cls: type) -> Any:
+        return lambda ctx: cls()
+
+    REGISTRY.register_backend(
+        "vision",
+        {
+            "GetPlan": factory(VisionGetPlan),
+            "TemporalVerify": factory(VisionTemporalVerify),
+            "SpatialVerify": factory(VisionSpatialVerify),
+            "CorrectPlan": factory(VisionCorrectPlan),
+        },
+    )
+
+
+_register()
+
+__all__ = [
+    "ANALYSES",
+    "BackendContext",
+    "VisionCorrectPlan",
+    "VisionGetPlan",
+    "VisionSpatialVerify",
+    "VisionTemporalVerify",
+    "analysis_of",
+]
