@@ -371,8 +371,14 @@ def _write_run_report(out: Path, task_path: Path | None) -> Path:
     """The run's report.html; with --task, after the run, it also shows the ground-truth diff."""
     from longvil.bench.dataset import load_task
     from longvil.bench.run_report import write_run_report
+    from longvil.errors import DatasetError
 
-    task = load_task(task_path) if task_path is not None else None
+    task = None
+    if task_path is not None:
+        try:
+            task = load_task(task_path)
+        except DatasetError:  # a sample reduced to its object list: no ground truth to show
+            task = None
     return write_run_report(out, task)
 
 
