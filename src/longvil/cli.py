@@ -277,7 +277,12 @@ def _backend_of(args: argparse.Namespace) -> str:
         return "replay"
     if args.script is not None:
         return "scripted"
-    if args.preset or args.model or args.base_url or getattr(args, "method", "longvil") != "longvil":
+    if (
+        args.preset
+        or args.model
+        or args.base_url
+        or getattr(args, "method", "longvil") != "longvil"
+    ):
         return "openai"
     return "vision"
 

@@ -23,7 +23,7 @@ from longvil.video.io import open_video
 from tests.conftest import FIXTURES, SAMPLE_JSON, SAMPLE_VIDEO
 
 pytest.importorskip("cv2")
-from longvil.perception import backend as vision  # noqa: E402
+from longvil.perception import backend as vision
 
 SYNTH = FIXTURES / "synthetic"
 OBJECTS = "blue hexagonalprism,green cuboid,purple triangularprism,red cylinder"
@@ -113,9 +113,7 @@ def _plan(scene: Scene) -> list[PlanStep]:
 def test_temporal_verify_says_no_to_an_object_that_did_not_move(scene: Scene) -> None:
     plan = _plan(scene)
     first = plan[0]
-    wrong = PlanStep.pick_place(
-        "red cylinder", "blue hexagonalprism", Relation.FRONT, first.frames
-    )
+    wrong = PlanStep.pick_place("red cylinder", "blue hexagonalprism", Relation.FRONT, first.frames)
     res = vision.VisionTemporalVerify().verify(
         scene, [TemporalItem(1, first, first.frames), TemporalItem(2, wrong, first.frames)]
     )

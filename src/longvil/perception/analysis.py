@@ -139,8 +139,8 @@ def plan_events(tr: Tracking, events: list[Event]) -> list[PlannedEvent]:
         before = World(dict(world.supports))
         if isinstance(e, DrawerAction):
             action = Action.open() if e.op == "open" else Action.close()
-            step = PlanStep.single(action, [e.start, e.end], f"the drawer's tray {e.op}s")
-            out.append(PlannedEvent(e, None, step, (), before))
+            drawer = PlanStep.single(action, [e.start, e.end], f"the drawer's tray {e.op}s")
+            out.append(PlannedEvent(e, None, drawer, (), before))
             continue
         world.supports[e.obj] = ("held", None)
         judgement: Judgement | None = None

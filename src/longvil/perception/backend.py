@@ -236,7 +236,7 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int) -> tuple[Blob, int] | Non
     r = tr.rest_at(obj, frame)
     if r is not None:
         return r.blob, frame
-    soon = frame + int(round(tr.fps))
+    soon = frame + round(tr.fps)
     for r in tr.tracks[obj].rests:
         if frame <= r.start <= soon:
             return r.blob, max(frame, r.confirmed)
@@ -246,9 +246,14 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int) -> tuple[Blob, int] | Non
 def _vanished_into(a: SceneAnalysis, obj: str, frame: int) -> str | None:
     for p in a.planned:
         e = p.event
-        if isinstance(e, Move) and e.obj == obj and e.dst is None and e.hidden_in is not None:
-            if abs(p.end - frame) <= 2 * a.tracking.fps:
-                return e.hidden_in
+        if (
+            isinstance(e, Move)
+            and e.obj == obj
+            and e.dst is None
+            and e.hidden_in is not None
+            and abs(p.end - frame) <= 2 * a.tracking.fps
+        ):
+            return e.hidden_in
     return None
 
 
@@ -264,7 +269,8 @@ class VisionSpatialVerify:
             verdicts[item.number] = v
             data[str(item.number)] = d
         summary = ", ".join(
-            f"{n}: {v.relation.value if v.relation else 'none'}" for n, v in sorted(verdicts.items())
+            f"{n}: {v.relation.value if v.relation else 'none'}"
+            for n, v in sorted(verdicts.items())
         )
         return SpatialResult(verdicts, Evidence(summary=summary, data=data))
 

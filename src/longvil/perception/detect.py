@@ -161,9 +161,7 @@ def detect_objects(
         for i, n in enumerate(names):
             for j, b in enumerate(cands):
                 wm = blob_width_m(unit_plane, b)
-                cost[i, j] = _shape_cost(apps[n], b, wm) + _color_cost(
-                    apps[n], pixels[(color, j)]
-                )
+                cost[i, j] = _shape_cost(apps[n], b, wm) + _color_cost(apps[n], pixels[(color, j)])
         rows, cols = linear_sum_assignment(cost)
         for i, j in zip(rows, cols, strict=True):
             name = names[int(i)]
@@ -196,7 +194,7 @@ def _fill_hull(b: Blob, shape: tuple[int, int]) -> Blob:
     pts = np.stack([xs + b.x0, ys + b.y0], axis=1).astype(np.int32)
     hull = cv2.convexHull(pts)
     full = np.zeros(shape, dtype=np.uint8)
-    cv2.fillConvexPoly(full, hull, 1)
+    cv2.fillConvexPoly(full, hull, (1,))
     out = blob_of(full.astype(bool))
     return out if out is not None else b
 

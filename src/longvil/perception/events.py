@@ -10,6 +10,7 @@ measured travel.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -173,9 +174,10 @@ def _release_point(
         if f <= after or f >= before:
             continue
         x, y = tr.hand_tip[i]
-        if src is not None:
-            if math.hypot(x - src.blob.cx, y - src.blob.cy) < 1.2 * math.sqrt(src.blob.area):
-                continue
+        if src is not None and math.hypot(x - src.blob.cx, y - src.blob.cy) < 1.2 * math.sqrt(
+            src.blob.area
+        ):
+            continue
         return f, (float(x), float(y))
     return None
 
@@ -188,7 +190,7 @@ def manipulation_events(tr: Tracking) -> list[Event]:
         if t.static:
             continue
         rests = t.rests
-        for a, b in zip(rests, rests[1:], strict=False):
+        for a, b in itertools.pairwise(rests):
             if b.origin not in ("placed", "moved-nearby", "placed-retaken"):
                 continue
             dep = next((d for d in tr.departures if d.rest is a), None)
@@ -198,9 +200,9 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             events.append(Move(name, min(grasp, lift), lift, place, b.confirmed, a, b))
         if t.state == "missing" and t.departed is not None:
             dep = t.departed
-            later = [
-                d.frame for d in tr.departures if d.frame > dep.frame and d.obj != name
-            ] + [e.start for e in tr.drawer_events if e.start > dep.frame]
+            later = [d.frame for d in tr.departures if d.frame > dep.frame and d.obj != name] + [
+                e.start for e in tr.drawer_events if e.start > dep.frame
+            ]
             before = min(later) if later else tr.frames[-1] + 1
             rel = _release_point(tr, dwells, dep.frame, before, dep.rest)
             grasp = dep.touched if dep.touched is not None else dep.frame
@@ -223,12 +225,12 @@ def manipulation_events(tr: Tracking) -> list[Event]:
     # order by the put-down, and no move starts before the previous one ended
     events.sort(key=lambda e: (e.end, e.start))
     prev_end = -1
-    for e in events:
-        if isinstance(e, Move) and e.grasp < prev_end:
-            e.notes.append(f"pick-up moved from frame {e.grasp} to after the previous action")
-            e.grasp = min(e.place, prev_end)
-            e.lift = max(e.lift, e.grasp)
-        prev_end = max(prev_end, e.end)
+    for ev in events:
+        if isinstance(ev, Move) and ev.grasp < prev_end:
+            ev.notes.append(f"pick-up moved from frame {ev.grasp} to after the previous action")
+            ev.grasp = min(ev.place, prev_end)
+            ev.lift = max(ev.lift, ev.grasp)
+        prev_end = max(prev_end, ev.end)
     return events
 
 

@@ -269,9 +269,7 @@ def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgemen
     return Judgement(obj, frame, first.relation, first.name, margin, "horizontal", cands, details)
 
 
-def relation_to(
-    tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: str
-) -> Judgement:
+def relation_to(tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: str) -> Judgement:
     """The relation of ``obj`` (standing as ``b`` at ``frame``) to one given reference: inside
     it, on top of it, or the dominant table axis of the offset from it (with the axis margin)."""
     details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}

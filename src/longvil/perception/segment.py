@@ -29,13 +29,13 @@ def downscale(rgb: Image, max_side: int) -> Image:
     s = max_side / max(h, w)
     if s >= 1.0:
         return rgb
-    out: Image = cv2.resize(rgb, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
-    return out
+    out = cv2.resize(rgb, (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA)
+    return np.asarray(out, dtype=np.uint8)
 
 
 def to_hsv(rgb: Image) -> Image:
-    out: Image = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-    return out
+    out = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+    return np.asarray(out, dtype=np.uint8)
 
 
 def skin_mask(hsv: Image) -> Mask:
@@ -56,10 +56,8 @@ def sleeve_mask(hsv: Image) -> Mask:
 
 
 def _disk(radius: int) -> npt.NDArray[np.uint8]:
-    k: npt.NDArray[np.uint8] = cv2.getStructuringElement(
-        cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1)
-    )
-    return k
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    return np.asarray(k, dtype=np.uint8)
 
 
 def dilate(mask: Mask, radius: int) -> Mask:
@@ -202,7 +200,7 @@ def blob_of(mask: Mask, x0: int = 0, y0: int = 0) -> Blob | None:
         return None
     bx0, bx1, by0, by1 = int(xs.min()), int(xs.max()) + 1, int(ys.min()), int(ys.max()) + 1
     sub = mask[by0:by1, bx0:bx1]
-    area = int(len(xs))
+    area = len(xs)
     cx, cy = float(xs.mean()), float(ys.mean())
     elong, angle = 1.0, 0.0
     if area >= 5:

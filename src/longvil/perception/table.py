@@ -91,7 +91,9 @@ class TablePlane:
     def to_table(self, u: float, v: float, z: float = 0.0) -> tuple[float, float]:
         """Table coordinates (metres once scaled) of image point (u, v) lying ``z`` metres above
         the table: x right, y front."""
-        d = np.array([(u - self.width / 2.0) / self.focal, (v - self.height / 2.0) / self.focal, 1.0])
+        d = np.array(
+            [(u - self.width / 2.0) / self.focal, (v - self.height / 2.0) / self.focal, 1.0]
+        )
         up = np.array(self.up)
         down = -float(up @ d)
         if down <= 1e-6:  # at or above the horizon: clamp far away
@@ -161,12 +163,14 @@ def table_region(rgb: Image) -> Mask:
     # fill holes (objects standing on the table)
     contours, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     filled = np.zeros_like(region)
-    cv2.drawContours(filled, contours, -1, 1, thickness=-1)
+    cv2.drawContours(filled, contours, -1, (1,), thickness=-1)
     out: Mask = filled.astype(bool)
     return out
 
 
-def _fit_line(ys: npt.NDArray[np.float64], xs: npt.NDArray[np.float64]) -> tuple[float, float] | None:
+def _fit_line(
+    ys: npt.NDArray[np.float64], xs: npt.NDArray[np.float64]
+) -> tuple[float, float] | None:
     """Robust x = a*y + b through boundary points."""
     if len(ys) < 8 or float(ys.max() - ys.min()) < 10:
         return None

@@ -238,9 +238,9 @@ def _groups(apps: dict[str, Appearance]) -> dict[str, Group]:
     for name, a in apps.items():
         if a.hue is None:
             continue
-        out.setdefault(a.color, Group(a.color, [], a.hue, a.hue_tol, 255, 255, 0, 0)).members.append(
-            name
-        )
+        out.setdefault(
+            a.color, Group(a.color, [], a.hue, a.hue_tol, 255, 255, 0, 0)
+        ).members.append(name)
     for g in out.values():
         ms = [apps[n] for n in g.members]
         hs = np.array([m.hue for m in ms if m.hue is not None], dtype=np.float64)
@@ -471,8 +471,7 @@ class Tracker:
                     if x0 >= x1 or y0 >= y1:
                         continue
                     under[y0 - b.y0 : y1 - b.y0, x0 - b.x0 : x1 - b.x0] |= (
-                        ob.mask[y0 - ob.y0 : y1 - ob.y0, x0 - ob.x0 : x1 - ob.x0]
-                        & gm[y0:y1, x0:x1]
+                        ob.mask[y0 - ob.y0 : y1 - ob.y0, x0 - ob.x0 : x1 - ob.x0] & gm[y0:y1, x0:x1]
                     )
                 if under.any():
                     empty = bare.copy()
@@ -594,7 +593,9 @@ class Tracker:
         rest.end = max(rest.confirmed, prev)
         tr.state = "missing"
         tr.absent_run = 0
-        dep = Departure(tr.name, self.frames[-2] if len(self.frames) >= 2 else frame, tr.touch_last, rest)
+        dep = Departure(
+            tr.name, self.frames[-2] if len(self.frames) >= 2 else frame, tr.touch_last, rest
+        )
         tr.departed = dep
         self.departures.append(dep)
 
@@ -625,7 +626,7 @@ class Tracker:
         sx, _ = self.plane.local_scale(tip[0], tip[1])
         radius = HAND_RADIUS_M / max(sx, 1e-6)
         h, w = occ.shape
-        r = int(math.ceil(radius))
+        r = math.ceil(radius)
         x0, x1 = max(0, int(tip[0]) - r), min(w, int(tip[0]) + r + 1)
         y0, y1 = max(0, int(tip[1]) - r), min(h, int(tip[1]) + r + 1)
         out = np.zeros_like(occ)
@@ -638,7 +639,9 @@ class Tracker:
 
     def _arrivals(self, g: Group, frame: int, occ: Mask, hand: Mask, gmask: Mask) -> None:
         waiting = [
-            self.tracks[n] for n in g.members if self.tracks[n].state in ("missing", "hidden", "unseen")
+            self.tracks[n]
+            for n in g.members
+            if self.tracks[n].state in ("missing", "hidden", "unseen")
         ]
         if not waiting:
             g.candidates.clear()
@@ -648,16 +651,14 @@ class Tracker:
             if len(self.frames) % every == 1 or g.clutter is None:
                 free = open_mask(gmask & ~self._explained(g) & ~dilate(occ, 6), 1)
                 # only what stays: seen now and half a second ago
-                fresh = dilate(free, 3)
-                g.clutter = fresh if g.clutter_seen is None else fresh & g.clutter_seen
-                g.clutter_seen = fresh
+                seen_free = dilate(free, 3)
+                g.clutter = seen_free if g.clutter_seen is None else seen_free & g.clutter_seen
+                g.clutter_seen = seen_free
             return
         free = open_mask(gmask & ~self._explained(g), 1)
         if g.clutter is not None:
             free &= ~g.clutter
-        min_area = max(
-            8, int(MIN_VISIBLE * min(self.apps[t.name].area or 40.0 for t in waiting))
-        )
+        min_area = max(8, int(MIN_VISIBLE * min(self.apps[t.name].area or 40.0 for t in waiting)))
         comps = blobs(free, min_area)
         occ_wide = dilate(hand, 1)
         long_still = max(self.params.confirm_frames + 1, math.ceil(1.0 * self.fps / self.stride))
@@ -669,9 +670,11 @@ class Tracker:
             if prev is None:
                 cand = Candidate(c, c, frame, frame, 0 if touching else 1, 1, frame)
             else:
-                still = math.hypot(c.cx - prev.anchor.cx, c.cy - prev.anchor.cy) <= max(
-                    2.5, 0.15 * math.sqrt(c.area)
-                ) and 0.65 <= c.area / max(1, prev.anchor.area) <= 1.5
+                still = (
+                    math.hypot(c.cx - prev.anchor.cx, c.cy - prev.anchor.cy)
+                    <= max(2.5, 0.15 * math.sqrt(c.area))
+                    and 0.65 <= c.area / max(1, prev.anchor.area) <= 1.5
+                )
                 if still:
                     cand = Candidate(
                         c,
@@ -693,7 +696,7 @@ class Tracker:
                         if away > 0.6 * math.sqrt(parked.anchor.area):
                             retaken.append(parked)  # it is being carried off
                             cand.parked = None
-            cand.history = (prev.history if prev is not None else [])[-200:] + [(frame, c.cx, c.cy)]
+            cand.history = [*(prev.history if prev is not None else [])[-200:], (frame, c.cx, c.cy)]
             new.append(cand)
         # a candidate that stood still under the hand for a while and has been gone for a moment
         # was put down and taken again without the hand ever leaving it
@@ -834,15 +837,18 @@ class Tracker:
             return
         b = d.rest.blob
         if event.op == "open":
-            self.drawer_boxes["open"] = (b.x0, b.y0, b.x1, int(round(event.after)) + 1)
+            self.drawer_boxes["open"] = (b.x0, b.y0, b.x1, round(event.after) + 1)
         else:
             if "open" not in self.drawer_boxes:
-                self.drawer_boxes["open"] = (b.x0, b.y0, b.x1, int(round(event.before)) + 1)
+                self.drawer_boxes["open"] = (b.x0, b.y0, b.x1, round(event.before) + 1)
             for t in self.tracks.values():
                 dep = t.departed
                 if t.state != "missing" or dep is None:
                     continue
-                if dep.frame < event.start - 2 * self.stride or dep.frame > event.end + 2 * self.stride:
+                if (
+                    dep.frame < event.start - 2 * self.stride
+                    or dep.frame > event.end + 2 * self.stride
+                ):
                     continue
                 rb = dep.rest.blob
                 if self._in_drawer_box(rb.cx, rb.cy):
@@ -867,7 +873,12 @@ class Tracker:
             if box is not None and self.drawer_events:
                 first = self.drawer_events[0]
                 closed_bottom = first.before if first.op == "open" else first.after
-                self.drawer_boxes["closed"] = (box[0], box[1], box[2], int(round(closed_bottom)) + 1)
+                self.drawer_boxes["closed"] = (
+                    box[0],
+                    box[1],
+                    box[2],
+                    round(closed_bottom) + 1,
+                )
         h, w = self.shape
         return Tracking(
             self.objects,
@@ -904,7 +915,7 @@ def _grow(b: Blob, gmask: Mask, taken: Mask) -> Blob | None:
     own = np.zeros((y1 - y0, x1 - x0), dtype=bool)
     own[b.y0 - y0 : b.y1 - y0, b.x0 - x0 : b.x1 - x0] = b.mask
     sub = (gmask[y0:y1, x0:x1] & ~(taken[y0:y1, x0:x1] & ~own)) | own
-    n, lab = cv2.connectedComponents(sub.astype(np.uint8), connectivity=8)
+    _n, lab = cv2.connectedComponents(sub.astype(np.uint8), connectivity=8)
     hit = np.unique(lab[own])
     union = np.isin(lab, hit[hit > 0])
     out = blob_of(union, x0, y0)
