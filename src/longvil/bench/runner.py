@@ -102,6 +102,12 @@ def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcom
     return SampleOutcome(key, not error, calls, cost, seconds, error)
 
 
+def run_sample(fn: SampleFn, sample: BenchSample, pred_root: str | Path) -> SampleOutcome:
+    """Run one sample into ``pred_root`` the way :func:`run_benchmark` does (staging folder,
+    one rename, ``failure.json`` on failure)."""
+    return _run_one(fn, sample, Path(pred_root))
+
+
 @dataclass
 class RunSummary:
     total: int
