@@ -106,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     evals: dict[str, Any] = {}
     for ab in ablations:
         root = args.out / ab
+        staging = root / ".staging"
+        if staging.is_dir() and not any(staging.iterdir()):
+            staging.rmdir()
         evals[ab] = {m: evaluate(samples, root, m, name=ab) for m in ("strict", "official")}
     text = "\n\n".join(_table(evals, m) for m in ("strict", "official"))
     print(text)

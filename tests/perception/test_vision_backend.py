@@ -148,7 +148,7 @@ def test_spatial_verify_measures_the_relation_to_the_step_reference(scene: Scene
 def test_correct_plan_takes_the_evidence(scene: Scene) -> None:
     plan = _plan(scene)
     wrong_rel = PlanStep.pick_place(
-        "green cuboid", "purple triangularprism", Relation.LEFT, plan[0].frames
+        "green cuboid", "blue hexagonalprism", Relation.LEFT, plan[0].frames
     )
     wrong_obj = PlanStep.pick_place("blue hexagonalprism", "red cylinder", Relation.TOP,
                                     plan[2].frames)  # fmt: skip

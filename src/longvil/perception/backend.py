@@ -47,7 +47,7 @@ from longvil.agent.roles import (
 from longvil.domain import Op, PlanStep, Relation
 from longvil.perception.analysis import PlannedEvent, SceneAnalysis, analyse
 from longvil.perception.events import DrawerAction, Move, moved_between
-from longvil.perception.relations import Judgement, judge, relation_to
+from longvil.perception.relations import relation_to
 from longvil.perception.segment import Blob
 
 #: a spatial answer with an axis margin below this is reported, with a note, as uncertain
@@ -139,6 +139,12 @@ def _source(p: PlannedEvent) -> str:
 # TemporalVerify
 
 
+def _inside_share(p: PlannedEvent, lo: int, hi: int) -> float:
+    """How much of event ``p`` (grasp to settled) lies within frames ``lo``..``hi``."""
+    length = max(1, p.end - p.start)
+    return max(0, min(hi, p.end) - max(lo, p.start)) / length
+
+
 def _span_events(a: SceneAnalysis, lo: int, hi: int) -> list[PlannedEvent]:
     """Events that overlap frames ``lo``..``hi``, the most overlapping first."""
 
@@ -184,7 +190,19 @@ class VisionTemporalVerify:
         obj = str(acts[0].obj)
         moved = moved_between(tr, lo, hi)
         data["moved_px"] = {k: (None if math.isnan(v) else round(v, 1)) for k, v in moved.items()}
-        others = sorted(k for k in moved if k != obj)
+        # another object moved *within* the span when most of its own move lies inside it (moves
+        # of neighbouring steps may overlap the span's ends: the hand lets go of one object while
+        # it already reaches for the next)
+        others = sorted(
+            {
+                p.event.obj
+                for p in a.planned
+                if isinstance(p.event, Move)
+                and p.event.obj != obj
+                and _inside_share(p, frames[0], frames[-1]) > 0.5
+            }
+        )
+        data["others_moved"] = others
         if obj in moved:
             if not others:
                 rel = self._relation(a, item)
@@ -335,27 +353,51 @@ class VisionCorrectPlan:
                 f"the temporal check saw another action: {t.observed.description}",
             )
         step = flag.step
-        if step is None or len(step.atomic()) != 2 or s is None:
+        if step is None:
+            return self._rejected(a, flag)
+        acts = step.atomic()
+        if len(acts) != 2 or s is None:
             return None, "no evidence for a different step: kept"
-        obj = str(step.atomic()[0].obj)
-        frame = flag.frames[-1] if flag.frames else (step.frames[-1] if step.frames else 0)
-        seen = _blob_near(a, obj, frame)
-        if seen is None:
-            return None, f"the {obj} is not seen at rest on frame {frame}: kept"
-        blob, f = seen
-        j: Judgement = judge(a.tracking, a.world_at(f), obj, blob, f)
-        if j.relation is None or j.reference is None:
-            return None, "no reference in view on the settled frame: kept"
+        if s.relation is None or s.problems or s.relation is acts[-1].rel:
+            return None, "the spatial check gives no clear other relation: kept"
+        if s.reference != acts[-1].obj or s.subject != acts[0].obj:
+            return None, "the spatial check answered for another pair: kept"
         new = PlanStep.pick_place(
-            obj,
-            j.reference,
-            j.relation,
+            str(acts[0].obj),
+            str(acts[-1].obj),
+            s.relation,
             step.frames,
-            f"re-judged on frame {f}: {j.relation.prose} the {j.reference} (margin {j.margin:.2f})",
+            f"measured on the settled frame: {s.explanation}",
         )
-        if new.atomic() == step.atomic():
-            return None, "the settled frame confirms the step: kept"
-        return new, f"re-judged on frame {f}: {new.description}"
+        return new, f"the spatial check measured: {s.explanation}"
+
+    @staticmethod
+    def _rejected(a: SceneAnalysis, flag: PlanFlag) -> tuple[PlanStep | None, str]:
+        """A step GetPlan could not complete: an object picked up and never seen at rest again.
+        If the drawer was open when it vanished and the next thing the drawer did was to close
+        (before the object was seen anywhere), it went into the drawer."""
+        planned = a.planned[flag.number - 1] if 0 < flag.number <= len(a.planned) else None
+        if planned is None or _source(planned) != flag.source:
+            return None, "not a step of this analysis: no evidence"
+        e = planned.event
+        tr = a.tracking
+        if not isinstance(e, Move) or e.dst is not None or tr.drawer is None:
+            return None, "no evidence where it went"
+        if not tr.drawer_open_at(e.lift):
+            return None, f"the {e.obj} vanished while the drawer was shut: no evidence where"
+        later = [d for d in tr.drawer_events if d.start >= e.lift]
+        if not later or later[0].op != "close":
+            return None, f"the drawer did not close after the {e.obj} vanished"
+        close = later[0]
+        step = PlanStep.pick_place(
+            e.obj,
+            tr.drawer,
+            Relation.INTO,
+            [e.grasp, close.start],
+            f"the {e.obj} vanished at frame {e.lift} while the drawer was open, and the drawer "
+            f"closed at frame {close.start}",
+        )
+        return step, step.explanation
 
 
 def _register() -> None:
