@@ -29,6 +29,10 @@ from longvil.perception.tracking import Tracking
 #: A horizontal offset of the right size is 0.10 m; two objects closer than this stand on each
 #: other (seen on the table plane, a stacked object's bottom lies a few cm behind its base).
 TOP_MAX_DISTANCE = 0.075
+#: Where the silhouette test for *top* fails (the base's footprint is hidden by what stands on it,
+#: or the two merge), distance alone decides: placements beside a block are 10 cm off it (seen:
+#: 0.086–0.14 m), placements on one measure 0.00–0.055 m.
+TOP_NEAR = 0.068
 
 
 @dataclass
@@ -248,6 +252,11 @@ def horizontal_candidates(
     return out
 
 
+def _stands_on(tr: Tracking, c: Candidate) -> bool:
+    """Too close to a block to stand beside it: it stands on it."""
+    return tr.appearances[c.name].kind is ObjectKind.BLOCK and c.distance_m < TOP_NEAR
+
+
 def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgement:
     """Reference and relation of ``obj`` standing as ``b`` at ``frame``."""
     details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}
@@ -263,6 +272,9 @@ def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgemen
     if not cands:
         return Judgement(obj, frame, None, None, 0.0, "none", [], details)
     first = cands[0]
+    if _stands_on(tr, first):
+        margin = (TOP_NEAR - first.distance_m) / TOP_NEAR
+        return Judgement(obj, frame, Relation.TOP, first.name, margin, "top-near", cands, details)
     ratio = cands[1].distance_m / max(first.distance_m, 1e-9) if len(cands) > 1 else 9.0
     margin = min(1.0, max(0.0, (ratio - 1.0) / 0.4)) * min(1.0, first.axis_margin / 0.5)
     details["reference_ratio"] = round(ratio, 2)
@@ -298,4 +310,7 @@ def relation_to(tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: 
         rel = Relation.FRONT if dy > 0 else Relation.BEHIND
     axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
     cand = Candidate(ref, rel, d, dx, dy, axis)
+    if _stands_on(tr, cand) and not world.has_on_top(ref):
+        margin = (TOP_NEAR - d) / TOP_NEAR
+        return Judgement(obj, frame, Relation.TOP, ref, margin, "top-near", [cand], details)
     return Judgement(obj, frame, rel, ref, min(1.0, axis / 0.5), "horizontal", [cand], details)
