@@ -250,6 +250,7 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--out", required=True, type=Path, metavar="DIR")
     _add_pipeline_options(p)
+    _add_imitate_execute(p)
     p.set_defaults(handler=_run_imitate)
 
 
@@ -301,10 +302,12 @@ def _run_imitate(args: argparse.Namespace) -> int:
     from longvil.agent.frames import read_keyframes_arg
     from longvil.agent.pipeline import Pipeline, imitate, read_object_list
 
+    _check_imitate_execute(args)
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
     if args.method != "longvil":
-        return _run_method(args.method, config, args.video, objects, args.out)
+        code = _run_method(args.method, config, args.video, objects, args.out)
+        return _imitate_execute(args, code)
     given = final = None
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
@@ -324,7 +327,7 @@ def _run_imitate(args: argparse.Namespace) -> int:
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
     print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json")
-    return 0
+    return _imitate_execute(args, 0)
 
 
 def _run_method(
@@ -650,6 +653,128 @@ def _run_keyframes(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# execute
+
+
+def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "execute",
+        help="run a robot program on a simulated Franka Panda (PyBullet) and check the result",
+        description=(
+            "Build the task's scene from its positions, run the program (a Result.json, or a "
+            "program file) on a simulated Panda arm, read the final state back from the physics "
+            "and compare it with the strict world's prediction. Exit code 0 whenever it ran "
+            "(ok may be false), 2 for unreadable input."
+        ),
+    )
+    p.add_argument("--task", required=True, type=Path, metavar="SAMPLE.json")
+    p.add_argument(
+        "--program", required=True, type=Path, metavar="Result.json", help="or a program file"
+    )
+    p.add_argument("--video", type=Path, metavar="OUT.mp4", help="write a video of the run")
+    p.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON")
+    p.add_argument("--no-render", action="store_true", help="render nothing (no video)")
+    p.add_argument(
+        "--size", type=_size, default=(480, 270), metavar="WxH", help="video size (480x270)"
+    )
+    p.add_argument("--fps", type=float, default=24.0, metavar="F", help="video frame rate (24)")
+    p.set_defaults(handler=_run_execute)
+
+
+def _print_execution(result: object) -> None:
+    from longvil.sim.execute import Execution
+
+    assert isinstance(result, Execution)
+    n_done = sum(s.ok for s in result.steps)
+    print(
+        f"{result.task}: ok={str(result.ok).lower()} "
+        f"matches_symbolic={str(result.matches_symbolic).lower()} "
+        f"({n_done}/{result.planned_actions} actions, {result.sim_seconds:.1f} s simulated, "
+        f"{result.wall_seconds:.1f} s wall)"
+    )
+    for e in result.errors:
+        where = f"line {e.line}: " if e.line is not None else ""
+        print(f"  error ({e.kind}): {where}{e.message}")
+    for d in result.differences:
+        print(f"  differs from the strict world: {d}")
+
+
+def _execute_to(
+    task_path: Path, program: Path, video: Path | None, json_path: Path | None,
+    size: tuple[int, int], fps: float,
+) -> object:  # fmt: skip
+    from longvil.bench.dataset import load_task
+    from longvil.io_utils import atomic_write_json
+    from longvil.sim.execute import execute_program, read_program
+
+    task = load_task(task_path)
+    text = read_program(program)
+    progress = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(desc="executing", unit="action", file=sys.stderr)
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+    try:
+        result = execute_program(task, text, video=video, size=size, fps=fps, on_action=progress)
+    finally:
+        if progress is not None:
+            bar.close()
+    if json_path is not None:
+        atomic_write_json(json_path, result.to_json())
+    return result
+
+
+def _run_execute(args: argparse.Namespace) -> int:
+    video = None if args.no_render else args.video
+    result = _execute_to(args.task, args.program, video, args.json, args.size, args.fps)
+    _print_execution(result)
+    if video is not None:
+        print(f"wrote {video}")
+    if args.json is not None:
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _add_imitate_execute(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--execute",
+        action="store_true",
+        help="then run Result.json on the simulated arm (needs --task for the positions); "
+        "writes execution.json and execution.mp4",
+    )
+
+
+def _check_imitate_execute(args: argparse.Namespace) -> None:
+    if getattr(args, "execute", False) and args.task is None:
+        from longvil.errors import ConfigError
+
+        raise ConfigError(
+            "--execute needs --task SAMPLE.json: the simulated scene is built from the sample's "
+            "positions (the pipeline itself still sees only its object_list)"
+        )
+
+
+def _imitate_execute(args: argparse.Namespace, code: int) -> int:
+    """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``)."""
+    if code != 0 or not getattr(args, "execute", False):
+        return code
+    out: Path = args.out
+    result = _execute_to(
+        args.task, out / "Result.json", out / "execution.mp4", out / "execution.json",
+        (480, 270), 24.0,
+    )  # fmt: skip
+    _print_execution(result)
+    print(f"wrote {out / 'execution.json'}, {out / 'execution.mp4'}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 
 
 COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
@@ -659,6 +784,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_report,
     _add_synth,
     _add_bench,
+    _add_execute,
 ]
 
 

@@ -1,0 +1,333 @@
+"""Execute a robot program on the simulated Panda and compare the outcome with the strict world.
+
+:func:`execute_program` builds the scene of a task from its ``positions`` (PyBullet ``DIRECT``,
+no window), puts the :class:`~longvil.sim.robot.Robot` at the table and walks the program's
+statements — parsed by :func:`~longvil.program.dsl.parse_prefix`, never executed as Python:
+
+* ``v=getpos(obj[, rel])`` binds ``v``; ``moveto(v)`` evaluates the target against the scene as it
+  is *then* (what is held decides heights and room) and moves the arm;
+* before the arm moves for an action, the strict world checks the action's preconditions (placing
+  with an empty hand, ``into`` something that is not a container, ...): such a step is reported
+  with its line and nothing moves;
+* an action the arm cannot carry out (:class:`~longvil.sim.robot.RobotFailure`: unreachable,
+  failed grasp, collision, drawer stuck, no room) ends the run with that error.
+
+Then the arm backs off, the scene settles, and :func:`~longvil.sim.readback.read_state` reads the
+final state back from poses and contacts.  ``matches_symbolic`` says whether it equals the strict
+world's prediction for the program (same support for every object, table positions within
+:data:`~longvil.world.strict.POSITION_TOLERANCE` — the benchmark's own final-state tolerance, half
+the relation distance, while the arm's placements land within millimetres — and the drawer in the
+same state).  ``ok`` says whether the program ran to its end without an error.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from longvil.bench.dataset import TaskSample
+from longvil.domain import Action, Op
+from longvil.errors import DatasetError, PreconditionError, ProgramError, SimulationError
+from longvil.program.compile import interpret_prefix
+from longvil.program.dsl import Call, GetPos, MoveTo, join_blocks, parse_prefix
+from longvil.sim._pybullet import pb
+from longvil.sim.readback import PhysicalState, read_state
+from longvil.sim.robot import Robot, RobotFailure, Touch
+from longvil.sim.scene import build_scene
+from longvil.world.strict import POSITION_TOLERANCE, StrictWorld, WorldState, state_differences
+
+#: steps to let the scene come to rest before reading it back
+SETTLE_STEPS = 240
+REST_SPEED = 0.005  # m/s
+
+
+@dataclass(frozen=True)
+class Issue:
+    """An error of a run: what went wrong, at which action (0-based) and program line."""
+
+    kind: str
+    message: str
+    index: int | None = None
+    line: int | None = None
+    action: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "message": self.message,
+            "index": self.index,
+            "line": self.line,
+            "action": self.action,
+        }
+
+
+@dataclass
+class StepRecord:
+    """One atomic action as the arm ran it."""
+
+    index: int
+    line: int
+    action: str
+    ok: bool
+    sim_seconds: float
+    wall_seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "line": self.line,
+            "action": self.action,
+            "ok": self.ok,
+            "sim_seconds": round(self.sim_seconds, 3),
+            "wall_seconds": round(self.wall_seconds, 3),
+        }
+
+
+@dataclass
+class Execution:
+    task: str
+    ok: bool
+    matches_symbolic: bool
+    physical: PhysicalState
+    symbolic: WorldState
+    differences: list[str]
+    errors: list[Issue]
+    steps: list[StepRecord]
+    planned_actions: int
+    touches: list[Touch] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    sim_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    video: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "task": self.task,
+            "ok": self.ok,
+            "matches_symbolic": self.matches_symbolic,
+            "errors": [e.to_json() for e in self.errors],
+            "differences": self.differences,
+            "physical": self.physical.to_json(),
+            "symbolic": self.symbolic.to_json(),
+            "position_tolerance": POSITION_TOLERANCE,
+            "actions": {"planned": self.planned_actions, "executed": sum(s.ok for s in self.steps)},
+            "steps": [s.to_json() for s in self.steps],
+            "touches": [t.to_json() for t in self.touches],
+            "warnings": self.warnings,
+            "sim_seconds": round(self.sim_seconds, 3),
+            "wall_seconds": round(self.wall_seconds, 3),
+            "video": self.video,
+        }
+
+
+def symbolic_prediction(task: TaskSample, actions: list[Action]) -> tuple[WorldState, Issue | None]:
+    """The strict world's final state for ``actions`` (up to the first violated precondition)."""
+    world = StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
+    for i, a in enumerate(actions):
+        try:
+            world.apply(a, i)
+        except PreconditionError as exc:
+            return world.state(), Issue("precondition", exc.reason, i, None, str(a))
+    return world.state(), None
+
+
+def _clone(world: StrictWorld) -> StrictWorld:
+    new = StrictWorld.__new__(StrictWorld)
+    new.kinds = world.kinds
+    new.supports = dict(world.supports)
+    new.held = world.held
+    new.drawers = dict(world.drawers)
+    return new
+
+
+def _check_positions(task: TaskSample) -> None:
+    missing = [o for o in task.object_list if o not in task.positions]
+    if missing:
+        raise DatasetError(task.id, f"no position for {', '.join(missing)}", "positions")
+
+
+def _settle(robot: Robot) -> None:
+    bodies = list(robot.scene.bodies.values())
+    for _ in range(SETTLE_STEPS // 10):
+        moving = False
+        for b in bodies:
+            v, _ = pb.getBaseVelocity(b, physicsClientId=robot.client)
+            if max(abs(c) for c in v) > REST_SPEED:
+                moving = True
+                break
+        if not moving:
+            return
+        for _ in range(10):
+            pb.stepSimulation(physicsClientId=robot.client)
+            robot.motion.steps += 1
+            if robot.on_step is not None:
+                robot.on_step(robot)
+
+
+StepCallback = Callable[[int, int], None]
+
+
+def execute_program(
+    task: TaskSample,
+    program: str,
+    *,
+    video: str | Path | None = None,
+    size: tuple[int, int] = (480, 270),
+    fps: float = 24.0,
+    on_action: StepCallback | None = None,
+) -> Execution:
+    """Run ``program`` on the task's scene; ``video``: also write an MP4 of the run."""
+    from longvil.sim.execution_video import ExecutionVideo
+
+    _check_positions(task)
+    t0 = time.perf_counter()
+    parsed, parse_error = parse_prefix(program)
+    located, interp_error = interpret_prefix(parsed)
+    program_error: ProgramError | None = interp_error if interp_error is not None else parse_error
+    symbolic, _ = symbolic_prediction(task, [la.action for la in located])
+    client = pb.connect(pb.DIRECT)
+    if client < 0:  # pragma: no cover - PyBullet failure
+        raise SimulationError("cannot start a PyBullet client")
+    recorder: ExecutionVideo | None = None
+    try:
+        scene = build_scene(client, task)
+        if video is not None:
+            recorder = ExecutionVideo(Path(video), client, size, fps)
+        robot = Robot(scene, visual=recorder is not None, on_step=recorder)
+        _settle(robot)
+        if recorder is not None:
+            recorder.still(robot, 0.6)
+        errors: list[Issue] = []
+        steps: list[StepRecord] = []
+        live = StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
+        env: dict[str, tuple[str, Any]] = {}
+        k = 0  # the next atomic action
+        t_action, s_action = time.perf_counter(), robot.motion.steps
+        stopped = False
+        for st in parsed.statements:
+            if k >= len(located) and not isinstance(st, GetPos):
+                break  # the statement the interpreter stopped at: program_error says why
+            la = located[k] if k < len(located) else None
+            try:
+                if isinstance(st, GetPos):
+                    env[st.var] = (st.obj, st.rel)
+                    continue
+                if isinstance(st, MoveTo):
+                    obj, rel = env[st.var] if st.var is not None else (st.obj, st.rel)
+                    assert la is not None
+                    _clone(live).apply(la.action, k, la.line)  # nothing moves for an impossible step
+                    robot.moveto(robot.getpos(obj, rel), label=f"line {st.line}: moveto")
+                    continue
+                assert isinstance(st, Call) and la is not None
+                live.apply(la.action, k, la.line)
+                label = f"line {st.line}: {st.name}()"
+                if la.action.op is Op.PICK:
+                    robot.pick(label)
+                elif la.action.op is Op.PLACE:
+                    robot.place(label)
+                else:
+                    robot.drawer(la.action.op is Op.OPEN, label)
+            except PreconditionError as exc:
+                errors.append(Issue("precondition", exc.reason, k, exc.line, str(la.action) if la else None))
+                stopped = True
+            except RobotFailure as exc:
+                errors.append(Issue(exc.kind, exc.reason, k, st.line, str(la.action) if la else None))
+                stopped = True
+            if stopped or isinstance(st, Call):
+                assert la is not None
+                now = time.perf_counter()
+                steps.append(
+                    StepRecord(
+                        k, la.line, str(la.action), not stopped,
+                        (robot.motion.steps - s_action) * robot.time_step, now - t_action,
+                    )
+                )  # fmt: skip
+                t_action, s_action = now, robot.motion.steps
+                k += 1
+                if on_action is not None:
+                    on_action(k, len(located))
+            if stopped:
+                break
+        if program_error is not None and not stopped:
+            errors.append(
+                Issue("program", program_error.reason, len(located), program_error.line, None)
+            )
+        if not errors:
+            try:
+                robot.retreat("the end: back off")
+            except RobotFailure as exc:
+                errors.append(Issue(exc.kind, exc.reason, None, None, None))
+        _settle(robot)
+        if recorder is not None:
+            recorder.still(robot, 1.0)
+        held = robot.held.obj if robot.held is not None else None
+        physical = read_state(scene, held, robot.body)
+        differences = state_differences(physical.world_state(), symbolic)
+        differences += [n for n in physical.notes() if "ajar" in n]
+        warnings = [n for n in physical.notes() if "ajar" not in n]
+        sim_seconds = robot.motion.seconds
+        touches = list(robot.touches)
+    finally:
+        if recorder is not None:
+            recorder.close()
+        pb.disconnect(client)
+    return Execution(
+        task.id,
+        ok=not errors,
+        matches_symbolic=not differences,
+        physical=physical,
+        symbolic=symbolic,
+        differences=differences,
+        errors=errors,
+        steps=steps,
+        planned_actions=len(located),
+        touches=touches,
+        warnings=warnings,
+        sim_seconds=sim_seconds,
+        wall_seconds=time.perf_counter() - t0,
+        video=str(video) if video is not None else None,
+    )
+
+
+def read_program(path: str | Path) -> str:
+    """The program of a ``Result.json`` (its code blocks joined), or of a plain program file.
+
+    Unreadable files and ``Result.json`` files without usable ``code`` raise
+    :class:`~longvil.errors.DatasetError`; a program that does not parse is *not* an error here
+    (the run reports it).
+    """
+    from longvil.bench.metrics import PredictionUnreadable, prediction_blocks
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DatasetError(path, "no such file") from None
+    except UnicodeDecodeError:
+        raise DatasetError(path, "not UTF-8 text") from None
+    except OSError as exc:
+        raise DatasetError(path, f"cannot read ({exc.strerror or exc})") from None
+    if path.suffix.lower() != ".json":
+        return text
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise DatasetError(path, f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    try:
+        return join_blocks(prediction_blocks(data))
+    except PredictionUnreadable as exc:
+        raise DatasetError(path, str(exc), "code") from None
+
+
+def ground_truth_program(task: TaskSample) -> str:
+    """The task's own program (its ``code``), or one compiled from its ``action_sequences``."""
+    if task.code:
+        return join_blocks(task.code)
+    from longvil.program.compile import compile_actions, parse_atomic_action
+    from longvil.program.dsl import render_program
+
+    return render_program(compile_actions([parse_atomic_action(a) for a in task.action_sequences]))
