@@ -125,7 +125,11 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
     p.add_argument("--out", required=True, type=Path, metavar="FILE.html")
-    p.add_argument("--name", action="append", help="row name for each PRED (default: folder name)")
+    p.add_argument(
+        "--name",
+        action="append",
+        help="row name for each PRED (default: the method of its run.json, else the folder name)",
+    )
     p.add_argument(
         "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
     )
@@ -133,14 +137,15 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    from longvil.bench.bench_report import write_benchmark_report
+    from longvil.bench.bench_report import default_run_names, write_benchmark_report
     from longvil.bench.dataset import load_benchmark
     from longvil.bench.report import text_table
 
     names: list[str] = args.name or []
     if len(names) > len(args.pred):
         raise LongvilError("more --name than PRED folders")
-    preds = [(names[i] if i < len(names) else p.name, p) for i, p in enumerate(args.pred)]
+    defaults = default_run_names(args.pred)
+    preds = [(names[i] if i < len(names) else defaults[i], p) for i, p in enumerate(args.pred)]
     samples = load_benchmark(args.data, conditions=args.condition)
     methods = write_benchmark_report(samples, preds, args.data, args.out)
     print(text_table([(m.name, m.strict.summary) for m in methods]), end="")
@@ -173,6 +178,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     """The method and pipeline options ``imitate`` and ``bench run`` share."""
     p.add_argument(
         "--method", default="longvil", help="longvil (default), or a baseline: seedo, gpt4v"
+    )
+    p.add_argument(
+        "--method-option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a baseline's own option (e.g. hand=right, planner_temperature=0); see docs/baselines.md",
     )
     p.add_argument(
         "--backend",
@@ -257,7 +268,12 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
     from pydantic import ValidationError
 
-    from longvil.config import PipelineConfig, VLMOptions, parse_role_overrides
+    from longvil.config import (
+        PipelineConfig,
+        VLMOptions,
+        parse_method_options,
+        parse_role_overrides,
+    )
     from longvil.errors import ConfigError
 
     try:
@@ -278,6 +294,7 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
             force_cache=args.force_cache,
             hands=args.hands,
             delta_frames=args.delta_frames,
+            method_options=parse_method_options(args.method_option),
             vlm=VLMOptions(
                 preset=args.preset,
                 model=args.model,
@@ -306,8 +323,13 @@ def _run_imitate(args: argparse.Namespace) -> int:
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
     if args.method != "longvil":
-        code = _run_method(args.method, config, args.video, objects, args.out)
-        return _imitate_execute(args, code)
+        if args.keyframes:
+            raise LongvilError(f"--keyframes is for LongVIL; {args.method} selects its own frames")
+        return _run_method(
+            args.method, config, args.video, objects, args.out, args.task, execute=args.execute
+        )
+    if config.method_options:
+        raise LongvilError("--method-option is for the baselines (seedo, gpt4v), not longvil")
     given = final = None
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
@@ -326,12 +348,31 @@ def _run_imitate(args: argparse.Namespace) -> int:
     )
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
-    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json")
-    return _imitate_execute(args, 0)
+    if args.execute:
+        _imitate_execute(args.out, args.task)
+    report = _write_run_report(args.out, args.task)
+    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json, {report.name}")
+    return 0
+
+
+def _write_run_report(out: Path, task_path: Path | None) -> Path:
+    """The run's report.html; with --task, after the run, it also shows the ground-truth diff."""
+    from longvil.bench.dataset import load_task
+    from longvil.bench.run_report import write_run_report
+
+    task = load_task(task_path) if task_path is not None else None
+    return write_run_report(out, task)
 
 
 def _run_method(
-    name: str, config: PipelineConfig, video: Path, objects: list[str], out: Path
+    name: str,
+    config: PipelineConfig,
+    video: Path,
+    objects: list[str],
+    out: Path,
+    task: Path | None = None,
+    *,
+    execute: bool = False,
 ) -> int:
     from longvil.methods import get_method
 
@@ -343,7 +384,11 @@ def _run_method(
     for note in run.notes:
         print(f"  note: {note}")
     print(f"model calls: {run.calls}, cost ${run.cost_usd:.4f}")
-    print(f"wrote {out / 'Result.json'}")
+    if execute:
+        assert task is not None  # checked before the run
+        _imitate_execute(out, task)
+    report = _write_run_report(out, task)
+    print(f"wrote {out / 'Result.json'}, {report.name}")
     return 0
 
 
@@ -404,6 +449,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     fn = MethodSample(args.method, config)
     record = {
         "method": args.method,
+        "method_details": fn.details,
         "data": str(args.data),
         "conditions": list(args.condition),
         "levels": args.levels,
@@ -435,6 +481,47 @@ def _run_bench(args: argparse.Namespace) -> int:
     print(
         f"wrote {args.out}/<id>_<condition>/Result.json, {args.out}/run.json, {args.out}/scores.json"
     )
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# demo
+
+
+def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="the whole job offline: real + synthetic videos -> programs -> scores -> report",
+        description=(
+            "Runs LongVIL with the offline vision backend (no network, no API key) on the real "
+            "LongVILBench sample and one synthetic task (clean and complex), scores the programs "
+            "and writes an HTML report."
+        ),
+    )
+    p.add_argument("--out", type=Path, default=Path("demo_out"), metavar="DIR")
+    p.add_argument("--jobs", type=_positive_int, default=1, metavar="N")
+    p.set_defaults(handler=_run_demo)
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from longvil.bench.report import text_table
+    from longvil.demo import run_demo
+
+    res = run_demo(args.out, progress=sys.stderr.isatty(), jobs=args.jobs)
+    m = res.methods[0]
+    print(f"longvil demo: {len(res.samples)} sample(s) in {res.data}")
+    for s in m.strict.samples:
+        print(
+            f"  {s.id}_{s.condition}: EMA {s.EMA:.0f}  FSA {s.FSA:.0f}  SMS {s.SMS:.3f}  ({s.status})"
+        )
+    print("strict metrics:")
+    print(text_table([(m.name, m.strict.summary)]), end="")
+    print("official metrics (published evaluate.py):")
+    print(text_table([(m.name, m.official.summary)], 3), end="")
+    if res.run.failed:
+        print(f"{res.run.failed} video(s) failed; see {res.predictions}/*/failure.json")
+    print(f"report: {res.report.resolve()}")
+    print(f"per-video reports: {res.predictions.resolve()}/<id>_<condition>/report.html")
     return 0
 
 
@@ -664,7 +751,8 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
             "Build the task's scene from its positions, run the program (a Result.json, or a "
             "program file) on a simulated Panda arm, read the final state back from the physics "
             "and compare it with the strict world's prediction. Exit code 0 whenever it ran "
-            "(ok may be false), 2 for unreadable input."
+            "(ok may be false: an impossible or unreachable step), 2 for bad input (unreadable "
+            "files, no positions, an unknown object, not a program of the robot language)."
         ),
     )
     p.add_argument("--task", required=True, type=Path, metavar="SAMPLE.json")
@@ -738,7 +826,19 @@ def _run_execute(args: argparse.Namespace) -> int:
         print(f"wrote {video}")
     if args.json is not None:
         print(f"wrote {args.json}")
+    from longvil.sim.execute import Execution
+
+    assert isinstance(result, Execution)
+    bad = [e for e in result.errors if e.kind in BAD_PROGRAM_KINDS]
+    if bad:  # the program does not fit the task: bad input (the JSON above still says why)
+        where = f"line {bad[0].line}: " if bad[0].line is not None else ""
+        raise LongvilError(f"{args.program}: {where}{bad[0].message}")
     return 0
+
+
+#: errors that make ``execute`` exit 2: the program names an object the scene lacks, or is no
+#: program of the robot language; a step the arm or the world refuses is a result (exit 0).
+BAD_PROGRAM_KINDS = ("unknown_object", "program")
 
 
 def _add_imitate_execute(p: argparse.ArgumentParser) -> None:
@@ -751,27 +851,44 @@ def _add_imitate_execute(p: argparse.ArgumentParser) -> None:
 
 
 def _check_imitate_execute(args: argparse.Namespace) -> None:
-    if getattr(args, "execute", False) and args.task is None:
-        from longvil.errors import ConfigError
+    """Before the pipeline runs: ``--execute`` needs a sample with the objects' positions."""
+    if not getattr(args, "execute", False):
+        return
+    from longvil.errors import ConfigError
 
+    if args.task is None:
         raise ConfigError(
             "--execute needs --task SAMPLE.json: the simulated scene is built from the sample's "
             "positions (the pipeline itself still sees only its object_list)"
         )
+    from longvil.bench.dataset import load_task
+
+    task = load_task(args.task)
+    missing = [o for o in task.object_list if o not in task.positions]
+    if missing:
+        raise ConfigError(
+            f"--execute: {args.task} has no position for {', '.join(missing)}; the simulated "
+            "scene is built from the sample's positions"
+        )
 
 
-def _imitate_execute(args: argparse.Namespace, code: int) -> int:
-    """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``)."""
-    if code != 0 or not getattr(args, "execute", False):
-        return code
-    out: Path = args.out
+#: the run report's execution video: small, so that ``--execute`` costs seconds, not minutes
+IMITATE_VIDEO_SIZE = (320, 180)
+IMITATE_VIDEO_FPS = 15.0
+
+
+def _imitate_execute(out: Path, task: Path) -> None:
+    """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``).
+
+    Writes execution.json and execution.mp4 into the run folder, before its report is written,
+    so the report shows them.
+    """
     result = _execute_to(
-        args.task, out / "Result.json", out / "execution.mp4", out / "execution.json",
-        (480, 270), 24.0,
+        task, out / "Result.json", out / "execution.mp4", out / "execution.json",
+        IMITATE_VIDEO_SIZE, IMITATE_VIDEO_FPS,
     )  # fmt: skip
     _print_execution(result)
     print(f"wrote {out / 'execution.json'}, {out / 'execution.mp4'}")
-    return 0
 
 
 # --------------------------------------------------------------------------------------------
@@ -784,6 +901,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_report,
     _add_synth,
     _add_bench,
+    _add_demo,
     _add_execute,
 ]
 

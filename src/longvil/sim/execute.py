@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from longvil.bench.dataset import TaskSample
-from longvil.domain import Action, Op
+from longvil.domain import Action, Op, Relation
 from longvil.errors import DatasetError, PreconditionError, ProgramError, SimulationError
-from longvil.program.compile import interpret_prefix
+from longvil.program.compile import LocatedAction, interpret_prefix
 from longvil.program.dsl import Call, GetPos, MoveTo, join_blocks, parse_prefix
 from longvil.sim._pybullet import pb
 from longvil.sim.readback import PhysicalState, read_state
@@ -152,6 +152,9 @@ def _check_positions(task: TaskSample) -> None:
 
 def _settle(robot: Robot) -> None:
     bodies = list(robot.scene.bodies.values())
+    for _ in range(10):  # at least a few steps: contacts exist only once the engine has run
+        pb.stepSimulation(physicsClientId=robot.client)
+        robot.motion.steps += 1
     for _ in range(SETTLE_STEPS // 10):
         moving = False
         for b in bodies:
@@ -166,6 +169,22 @@ def _settle(robot: Robot) -> None:
             robot.motion.steps += 1
             if robot.on_step is not None:
                 robot.on_step(robot)
+
+
+def _filled_later(located: list[LocatedAction], k: int) -> set[str]:
+    """Containers that an ``into`` after action ``k`` fills further (the executor knows the
+    whole program, so the arm packs those tightly and leaves room) — unless the object put
+    in now is to be picked up again: that one is given room for the fingers."""
+    held = next(
+        (la.action.obj for la in reversed(located[: k + 1]) if la.action.op is Op.PICK), None
+    )
+    if any(la.action.op is Op.PICK and la.action.obj == held for la in located[k + 1 :]):
+        return set()
+    return {
+        la.action.obj
+        for la in located[k + 1 :]
+        if la.action.op is Op.PLACE and la.action.rel is Relation.INTO and la.action.obj
+    }
 
 
 StepCallback = Callable[[int, int], None]
@@ -219,7 +238,11 @@ def execute_program(
                 if isinstance(st, MoveTo):
                     obj, rel = env[st.var] if st.var is not None else (st.obj, st.rel)
                     assert la is not None
-                    _clone(live).apply(la.action, k, la.line)  # nothing moves for an impossible step
+                    _clone(live).apply(
+                        la.action, k, la.line
+                    )  # nothing moves for an impossible step
+                    robot.pack = _filled_later(located, k)
+                    assert obj is not None  # the interpreter resolved the target
                     robot.moveto(robot.getpos(obj, rel), label=f"line {st.line}: moveto")
                     continue
                 assert isinstance(st, Call) and la is not None
@@ -232,10 +255,17 @@ def execute_program(
                 else:
                     robot.drawer(la.action.op is Op.OPEN, label)
             except PreconditionError as exc:
-                errors.append(Issue("precondition", exc.reason, k, exc.line, str(la.action) if la else None))
+                kind = "precondition"
+                if la is not None and any(
+                    o is not None and o not in task.object_list for o in (la.action.obj,)
+                ):
+                    kind = "unknown_object"
+                errors.append(Issue(kind, exc.reason, k, exc.line, str(la.action) if la else None))
                 stopped = True
             except RobotFailure as exc:
-                errors.append(Issue(exc.kind, exc.reason, k, st.line, str(la.action) if la else None))
+                errors.append(
+                    Issue(exc.kind, exc.reason, k, st.line, str(la.action) if la else None)
+                )
                 stopped = True
             if stopped or isinstance(st, Call):
                 assert la is not None
@@ -268,7 +298,7 @@ def execute_program(
         physical = read_state(scene, held, robot.body)
         differences = state_differences(physical.world_state(), symbolic)
         differences += [n for n in physical.notes() if "ajar" in n]
-        warnings = [n for n in physical.notes() if "ajar" not in n]
+        warnings = robot.warnings + [n for n in physical.notes() if "ajar" not in n]
         sim_seconds = robot.motion.seconds
         touches = list(robot.touches)
     finally:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from longvil.sim.kinematics import Floats
 
 Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
 
@@ -29,6 +30,8 @@ ROOT_THICKNESS = 0.026
 TAPER_HEIGHT = 0.035
 #: what a finger keeps from anything it passes
 FINGER_MARGIN = 0.001
+#: how far above something the fingertips must pass to pass over it
+TIP_CLEARANCE = 0.006
 
 
 def finger_thickness(height_above_tip: float) -> float:
@@ -46,7 +49,7 @@ class Side:
 
 
 def finger_sides(
-    centre: Sequence[float],
+    centre: Floats,
     half: tuple[float, float],
     along_y: bool,
     obstacles: Iterable[tuple[Rect, float]],
@@ -83,7 +86,7 @@ def fingers_clear(sides: Sequence[Sequence[Side]], gap: float, tip_z: float) -> 
     """Do fingers opened ``gap`` beyond the object's sides, tips at ``tip_z``, touch nothing?"""
     for side in sides:
         for s in side:
-            if s.top <= tip_z:
+            if s.top <= tip_z - TIP_CLEARANCE:
                 continue
             if s.distance < gap + finger_thickness(s.top - tip_z) + FINGER_MARGIN:
                 return False

@@ -14,11 +14,14 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 Mat = NDArray[np.float64]
+#: a point, direction or joint vector: a sequence or an array of floats
+Floats = Sequence[float] | NDArray[np.floating[Any]]
 Vec = NDArray[np.float64]
 
 
@@ -36,18 +39,19 @@ def rpy_matrix(roll: float, pitch: float, yaw: float) -> Mat:
     )
 
 
-def transform(rot: Mat, pos: Sequence[float]) -> Mat:
+def transform(rot: Mat, pos: Floats) -> Mat:
     t = np.eye(4)
     t[:3, :3] = rot
     t[:3, 3] = pos
     return t
 
 
-def axis_angle_matrix(axis: Sequence[float], angle: float) -> Mat:
+def axis_angle_matrix(axis: Floats, angle: float) -> Mat:
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
     k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+    out: Mat = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+    return out
 
 
 def rotation_error(current: Mat, target: Mat) -> Vec:
@@ -104,7 +108,7 @@ class Chain:
         out: Vec = np.clip(q, self.lower, self.upper)
         return out
 
-    def frames(self, q: Sequence[float]) -> tuple[Mat, list[tuple[Vec, Vec]]]:
+    def frames(self, q: Floats) -> tuple[Mat, list[tuple[Vec, Vec]]]:
         """Tool pose (4x4, world) and, per movable joint, its world (position, axis)."""
         t = self.base.copy()
         axes: list[tuple[Vec, Vec]] = []
@@ -122,10 +126,10 @@ class Chain:
             k += 1
         return t, axes
 
-    def forward(self, q: Sequence[float]) -> Mat:
+    def forward(self, q: Floats) -> Mat:
         return self.frames(q)[0]
 
-    def jacobian(self, q: Sequence[float]) -> tuple[Mat, Mat]:
+    def jacobian(self, q: Floats) -> tuple[Mat, Mat]:
         """Tool pose and the 6×n geometric Jacobian (linear rows first), both in the world frame."""
         tool, axes = self.frames(q)
         p = tool[:3, 3]
@@ -179,10 +183,10 @@ class Chain:
 
     def solve(
         self,
-        position: Sequence[float],
+        position: Floats,
         rotation: Mat,
-        seeds: Sequence[Sequence[float]],
-        rest: Sequence[float] | None = None,
+        seeds: Sequence[Floats],
+        rest: Floats | None = None,
         pos_tol: float = 0.002,
         rot_tol: float = 0.02,
         iterations: int = 120,
@@ -198,7 +202,13 @@ class Chain:
         best: IKResult | None = None
         for seed in seeds:
             res = self._descend(
-                np.asarray(seed, dtype=np.float64), pos, rotation, rest_v, iterations, pos_tol, rot_tol
+                np.asarray(seed, dtype=np.float64),
+                pos,
+                rotation,
+                rest_v,
+                iterations,
+                pos_tol,
+                rot_tol,
             )
             if res.within(pos_tol, rot_tol):
                 return res

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -56,6 +56,7 @@ from longvil.sim.catalog import TABLE_CENTRE, TABLE_HALF, ObjectSpec
 from longvil.sim.grasp import Rect, finger_margin, finger_sides, fingers_clear, gripper_clear
 from longvil.sim.kinematics import (
     Chain,
+    Floats,
     IKResult,
     Mat,
     axis_angle_matrix,
@@ -153,6 +154,10 @@ DRAWER_TOLERANCE = 0.015  # m: how close to fully open / closed the tray must en
 
 COLLISION_FORCE = 8.0  # N
 
+#: how far (and in what steps) an out-of-reach table placement may move towards the base
+REACH_NUDGE_MAX = 0.025
+REACH_NUDGE_STEP = 0.005
+
 
 class RobotFailure(Exception):
     """A step the arm could not carry out (a result of the program, not a crash)."""
@@ -209,7 +214,12 @@ class Touch:
     force: float
 
     def to_json(self) -> dict[str, object]:
-        return {"step": self.step, "what": self.what, "other": self.other, "force": round(self.force, 2)}
+        return {
+            "step": self.step,
+            "what": self.what,
+            "other": self.other,
+            "force": round(self.force, 2),
+        }
 
 
 def panda_urdf() -> Path:
@@ -224,28 +234,48 @@ def _quat_of(rot: Mat) -> list[float]:
     tr = float(m[0, 0] + m[1, 1] + m[2, 2])
     if tr > 0:
         s = math.sqrt(tr + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+        w, x, y, z = (
+            0.25 * s,
+            (m[2, 1] - m[1, 2]) / s,
+            (m[0, 2] - m[2, 0]) / s,
+            (m[1, 0] - m[0, 1]) / s,
+        )
     elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
         s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+        w, x, y, z = (
+            (m[2, 1] - m[1, 2]) / s,
+            0.25 * s,
+            (m[0, 1] + m[1, 0]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+        )
     elif m[1, 1] > m[2, 2]:
         s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
+        w, x, y, z = (
+            (m[0, 2] - m[2, 0]) / s,
+            (m[0, 1] + m[1, 0]) / s,
+            0.25 * s,
+            (m[1, 2] + m[2, 1]) / s,
+        )
     else:
         s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
+        w, x, y, z = (
+            (m[1, 0] - m[0, 1]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+            (m[1, 2] + m[2, 1]) / s,
+            0.25 * s,
+        )
     return [float(x), float(y), float(z), float(w)]
 
 
-def _matrix_of(quat: Sequence[float]) -> Mat:
+def _matrix_of(quat: Floats) -> Mat:
     return np.asarray(pb.getMatrixFromQuaternion(list(quat)), dtype=np.float64).reshape(3, 3)
 
 
-def pose_matrix(pos: Sequence[float], quat: Sequence[float]) -> Mat:
+def pose_matrix(pos: Floats, quat: Floats) -> Mat:
     return transform(_matrix_of(quat), pos)
 
 
-def down_rotation(finger_axis: Sequence[float], tilt: float = 0.0) -> Mat:
+def down_rotation(finger_axis: Floats, tilt: float = 0.0) -> Mat:
     """Tool orientation pointing down, fingers closing along the horizontal ``finger_axis``,
     tilted by ``tilt`` about that axis (the hand leans towards ``z × finger_axis``)."""
     y = np.asarray(finger_axis, dtype=np.float64)
@@ -264,9 +294,7 @@ def yaw_of(rot: Mat) -> float:
     return math.atan2(float(rot[1, 0]), float(rot[0, 0]))
 
 
-def collider_boxes(
-    client: int, body: int, half: Sequence[float] | None = None
-) -> list[tuple[Rect, float]]:
+def collider_boxes(client: int, body: int, half: Floats | None = None) -> list[tuple[Rect, float]]:
     """World footprint (x0, y0, x1, y1) and top of each collision part of ``body``: boxes and
     cylinders exactly, a hull by the box of half extents ``half`` around its origin (PyBullet's
     own bounding boxes of hulls are centimetres too loose)."""
@@ -289,7 +317,10 @@ def collider_boxes(
                 ext = np.abs(world[:3, :3]) @ np.asarray(half, dtype=np.float64)
                 c = world[:3, 3]
                 out.append(
-                    ((c[0] - ext[0], c[1] - ext[1], c[0] + ext[0], c[1] + ext[1]), float(c[2] + ext[2]))
+                    (
+                        (c[0] - ext[0], c[1] - ext[1], c[0] + ext[0], c[1] + ext[1]),
+                        float(c[2] + ext[2]),
+                    )
                 )
                 continue
             else:
@@ -368,7 +399,9 @@ class Robot:
             )
         )
         self.chain: Chain = load_chain(
-            panda_urdf(), "panda_grasptarget", transform(rpy_matrix(0.0, 0.0, BASE_YAW), BASE_POSITION)
+            panda_urdf(),
+            "panda_grasptarget",
+            transform(rpy_matrix(0.0, 0.0, BASE_YAW), BASE_POSITION),
         )
         self.chain.upper[3] = JOINT4_UPPER
         self.link_names = {
@@ -380,7 +413,7 @@ class Robot:
         self.names[scene.table] = "table"
         if scene.floor is not None:
             self.names[scene.floor] = "floor"
-        for name, d in scene.drawers.items():
+        for d in scene.drawers.values():
             pb.setJointMotorControl2(
                 d.body, d.joint, pb.VELOCITY_CONTROL, targetVelocity=0.0,
                 force=DRAWER_FRICTION, physicsClientId=self.client,
@@ -389,6 +422,10 @@ class Robot:
         self.at: Target | None = None
         self.motion = Motion()
         self.touches: list[Touch] = []
+        self.warnings: list[str] = []
+        #: containers that more objects will go into later in the program (set by the
+        #: executor, which knows the program): these are packed like the sampler packs them
+        self.pack: set[str] = set()
         self._step_label = "start"
         self._allowed: set[tuple[int, int | None]] = set()
         self._released: set[tuple[int, int | None]] = set()
@@ -422,11 +459,15 @@ class Robot:
 
     def tool_pose(self) -> Mat:
         """World pose (4x4) of the tool point, from the simulated arm."""
-        s = pb.getLinkState(self.body, TCP_LINK, computeForwardKinematics=True, physicsClientId=self.client)
+        s = pb.getLinkState(
+            self.body, TCP_LINK, computeForwardKinematics=True, physicsClientId=self.client
+        )
         return pose_matrix(s[4], s[5])
 
     def object_pose(self, name: str) -> Mat:
-        pos, orn = pb.getBasePositionAndOrientation(self.scene.bodies[name], physicsClientId=self.client)
+        pos, orn = pb.getBasePositionAndOrientation(
+            self.scene.bodies[name], physicsClientId=self.client
+        )
         return pose_matrix(pos, orn)
 
     def aabb(self, name: str) -> tuple[Vec3, Vec3]:
@@ -450,7 +491,7 @@ class Robot:
 
     # -- physics ------------------------------------------------------------------------------
 
-    def _command(self, q: Sequence[float], dq: Sequence[float] | None = None) -> None:
+    def _command(self, q: Floats, dq: Floats | None = None) -> None:
         self._q_cmd = np.asarray(q, dtype=np.float64)
         kwargs: dict[str, object] = {}
         if dq is not None:
@@ -495,7 +536,9 @@ class Robot:
         name = self.names.get(body, f"body {body}")
         for dname, d in self.scene.drawers.items():
             if d.body == body:
-                part = {-1: "carcass", d.tray_link: "tray", d.handle_link: "handle"}.get(link, "link")
+                part = {-1: "carcass", d.tray_link: "tray", d.handle_link: "handle"}.get(
+                    link, "link"
+                )
                 return f"{dname} {part}"
         return name
 
@@ -504,42 +547,68 @@ class Robot:
         hits: list[tuple[str, str, float, bool]] = []
         for c in pb.getContactPoints(bodyA=self.body, physicsClientId=self.client):
             other, link_a, link_b, force = int(c[2]), int(c[3]), int(c[4]), float(c[9])
-            if other == held_body or (other, link_b) in self._allowed or (other, None) in self._allowed:
+            if (
+                other == held_body
+                or (other, link_b) in self._allowed
+                or (other, None) in self._allowed
+            ):
                 continue
             arm_link = link_a < HAND_LINK
-            hits.append((self.link_names.get(link_a, str(link_a)), self._describe(other, link_b), force, arm_link))
+            hits.append(
+                (
+                    self.link_names.get(link_a, str(link_a)),
+                    self._describe(other, link_b),
+                    force,
+                    arm_link,
+                )
+            )
         if held_body is not None and self.held is not None:
             for c in pb.getContactPoints(bodyA=held_body, physicsClientId=self.client):
                 other, link_b, force = int(c[2]), int(c[4]), float(c[9])
-                if other == self.body or (other, link_b) in self._allowed or (other, None) in self._allowed:
+                if (
+                    other == self.body
+                    or (other, link_b) in self._allowed
+                    or (other, None) in self._allowed
+                ):
                     continue
-                hits.append((f"the held {self.held.obj}", self._describe(other, link_b), force, False))
-        for what, other, force, hard in hits:
+                hits.append(
+                    (f"the held {self.held.obj}", self._describe(other, link_b), force, False)
+                )
+        for what, hit, force, hard in hits:
             if hard or force > COLLISION_FORCE:
                 raise RobotFailure(
-                    "collision", f"{what} hit the {other} ({force:.1f} N) during {self._step_label}"
+                    "collision", f"{what} hit the {hit} ({force:.1f} N) during {self._step_label}"
                 )
-            if not self.touches or (self.touches[-1].what, self.touches[-1].other, self.touches[-1].step) != (
+            if not self.touches or (
+                self.touches[-1].what,
+                self.touches[-1].other,
+                self.touches[-1].step,
+            ) != (
                 what,
-                other,
+                hit,
                 self._step_label,
             ):
-                self.touches.append(Touch(self._step_label, what, other, force))
+                self.touches.append(Touch(self._step_label, what, hit, force))
             else:
                 self.touches[-1].force = max(self.touches[-1].force, force)
 
     # -- kinematics ---------------------------------------------------------------------------
 
-    def _seeds(self, q_now: NDArray[np.float64], position: Sequence[float]) -> list[list[float]]:
+    def _seeds(self, q_now: NDArray[np.float64], position: Floats) -> list[list[float]]:
         a = math.atan2(position[1] - BASE_POSITION[1], position[0] - BASE_POSITION[0]) - BASE_YAW
         base = [list(q_now)]
-        for q2, q4, q6 in ((-0.35, -2.3, 1.95), (0.3, -1.9, 2.2), (0.7, -1.2, 1.9), (-0.8, -2.8, 2.0)):
+        for q2, q4, q6 in (
+            (-0.35, -2.3, 1.95),
+            (0.3, -1.9, 2.2),
+            (0.7, -1.2, 1.9),
+            (-0.8, -2.8, 2.0),
+        ):
             base.append([a, q2, 0.0, q4, 0.0, q6, 0.785])
         return base
 
     def solve(
         self,
-        position: Sequence[float],
+        position: Floats,
         rotation: Mat,
         seed: NDArray[np.float64],
         thorough: bool = False,
@@ -552,7 +621,9 @@ class Robot:
         if res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE) or not thorough:
             return res
         self.motion.ik_solves += 1
-        more = self.chain.solve(position, rotation, self._seeds(seed, position), HOME_Q, tol_p, tol_r)
+        more = self.chain.solve(
+            position, rotation, self._seeds(seed, position), HOME_Q, tol_p, tol_r
+        )
         return more if more.position_error < res.position_error else res
 
     def _line(
@@ -730,7 +801,9 @@ class Robot:
             return Target(obj, rel, (float(tp[0]), float(tp[1]), z), yaw, top)
         if rel is Relation.INTO:
             if self.spec(obj).interior is None:
-                raise RobotFailure("no_target", f"getpos({obj!r},'into'): the {obj} is not a container")
+                raise RobotFailure(
+                    "no_target", f"getpos({obj!r},'into'): the {obj} is not a container"
+                )
             spot = self._container_spot(obj, held)
             if spot is None:
                 what = f"the {held}" if held else "anything"
@@ -744,7 +817,9 @@ class Robot:
         x, y = tx + RELATION_DISTANCE * dx, ty + RELATION_DISTANCE * dy
         return Target(obj, rel, (x, y, half_z + DROP_CLEARANCE), yaw, "table")
 
-    def _container_spot(self, container: str, held: str | None) -> tuple[float, float, float] | None:
+    def _container_spot(
+        self, container: str, held: str | None
+    ) -> tuple[float, float, float] | None:
         """A spot (world x, y, floor z) for the held object on ``container``'s usable floor.
 
         Its footprint must lie on the floor and clear what is inside already.  Of the spots that
@@ -756,14 +831,19 @@ class Robot:
         from longvil.sim.readback import interior_frame
 
         cx, cy, floor, _, interior = interior_frame(self.scene, container)
+        offset = (0.0, 0.0)  # of the tool point from the held object's centre
         if held is not None:
             lo, hi = self.upright_box(held)
             half = ((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2)
-            axis = self.tool_pose()[:3, 1]
+            tool = self.tool_pose()
+            axis = tool[:3, 1]
             along_y = abs(axis[1]) >= abs(axis[0])
-            grip = float(self.tool_pose()[2, 3]) - lo[2]
+            grip = float(tool[2, 3]) - lo[2]
+            centre = self.object_pose(held)[:3, 3]
+            offset = (float(tool[0, 3] - centre[0]), float(tool[1, 3] - centre[1]))
+            reach = max(self.fingers())
         else:
-            half, along_y, grip = (0.02, 0.02), True, 0.02
+            half, along_y, grip, reach = (0.02, 0.02), True, 0.02, 0.02
         tip = floor + DROP_CLEARANCE + grip - FINGER_TIP_BELOW_TCP
         sup = self.supports()
         taken: list[Rect] = []
@@ -774,6 +854,7 @@ class Robot:
         obstacles = self._neighbours({held} if held is not None else set())
         roomy: list[tuple[float, float, float, float]] = []
         tight: tuple[float, float, float] | None = None
+        packed: tuple[float, float, float] | None = None  # the sampler's order, room or not
         n_x, n_y = int(interior.hx / SPOT_STEP), int(interior.hy / SPOT_STEP)
         for i in range(-n_x, n_x + 1):
             for j in range(-n_y, n_y + 1):
@@ -784,11 +865,21 @@ class Robot:
                 r = rect_at(x, y, half)
                 if any(rects_overlap(r, t) for t in taken):
                     continue
-                margin = finger_margin(finger_sides((x, y), half, along_y, obstacles), tip)
+                key = (-round(math.hypot(dx, dy), 3), dy, dx)
+                if packed is None or key < packed:
+                    packed = key
+                fingers_at = (x + offset[0], y + offset[1])
+                margin = finger_margin(
+                    finger_sides(fingers_at, (reach, reach), along_y, obstacles), tip
+                )
                 if margin >= 0.0:
                     roomy.append((-round(math.hypot(dx, dy), 3), dy, dx, margin))
                 elif tight is None or margin > tight[0]:
                     tight = (margin, x, y)
+        if container in self.pack and packed is not None:
+            # more is to go in: against the wall, far side first, as the sampler packs it; the
+            # object is let go of higher where the fingers have no room beside it
+            return (cx + packed[2], cy + packed[1], floor)
         if roomy:
             # like a person filling a box: against the wall, the far side first (room is left
             # for more), wherever the fingers still fit
@@ -909,15 +1000,14 @@ class Robot:
         held = self.held.obj
         goal_obj = transform(self.held.rotation, target.position)
         tool: Mat = goal_obj @ np.linalg.inv(self.held.tool_to_obj)
-        lo, hi = self.upright_box(held)
-        half = ((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2)
         axis = tool[:3, 1]
         along_y = abs(axis[1]) >= abs(axis[0])
         obstacles = self._obstacles({held})
-        sides = finger_sides(target.position[:2], half, along_y, obstacles)
+        # the fingers as they are (an object is rarely held dead centre), around the tool point
+        fingers = max(self.fingers())
+        sides = finger_sides(tool[:2, 3], (fingers, fingers), along_y, obstacles)
         into = target.rel is Relation.INTO
         max_lift = RELEASE_LIFT_CONTAINER if into else RELEASE_LIFT_TABLE
-        fingers = max(self.fingers())
         lift = 0.0
         while lift <= max_lift + 1e-9:
             out = tool.copy()
@@ -931,7 +1021,7 @@ class Robot:
             lift += 0.002
         return tool, RELEASE_OPEN
 
-    def _goal_choice(self, goal: Mat, what: str, pivot: Sequence[float] | None = None) -> Mat:
+    def _goal_choice(self, goal: Mat, what: str, pivot: Floats | None = None) -> Mat:
         """``goal`` or its twin with the fingers swapped (the gripper is symmetric): whichever the
         arm reaches with the smaller turn of the wrist.  The twin turns the hand half a turn
         about its own axis, or, given a ``pivot``, about the vertical through it (a held object
@@ -962,6 +1052,39 @@ class Robot:
             )
         return min(options, key=lambda o: o[0])[1]
 
+    def _reachable_place(self, target: Target, label: str) -> tuple[Mat, float, Target]:
+        """The place pose of ``target``; a table placement the arm cannot reach (the front
+        corners, at full stretch) is moved towards the arm's base by up to
+        :data:`REACH_NUDGE_MAX` (half the benchmark's final-state tolerance), and the
+        shift is logged in :attr:`warnings`.  Anything further is reported as unreachable."""
+        goal, release = self._place_plan(target)
+        if target.support != "table":
+            return goal, release, target
+        first: RobotFailure | None = None
+        p = np.asarray(target.position, dtype=np.float64)
+        towards = np.array([BASE_POSITION[0] - p[0], BASE_POSITION[1] - p[1], 0.0])
+        towards /= max(float(np.linalg.norm(towards)), 1e-9)
+        for shift in np.arange(0.0, REACH_NUDGE_MAX + 1e-9, REACH_NUDGE_STEP):
+            moved = Target(
+                target.obj, target.rel, tuple(float(v) for v in p + towards * shift),  # type: ignore[arg-type]
+                target.yaw, target.support,
+            )  # fmt: skip
+            goal, release = self._place_plan(moved)
+            try:
+                self._goal_choice(goal, label, moved.position)
+            except RobotFailure as exc:
+                first = first or exc
+                continue
+            if shift > 0:
+                self.warnings.append(
+                    f"{label}: placed {shift * 1000:.0f} mm nearer the arm than "
+                    f"getpos({target.obj!r},{target.rel.value if target.rel else ''!r}) "
+                    "(out of reach at full stretch)"
+                )
+            return goal, release, moved
+        assert first is not None
+        raise first
+
     def _first_reachable(self, plans: list[tuple[Mat, float]], what: str) -> tuple[Mat, float]:
         failure: RobotFailure | None = None
         for goal, opening in plans:
@@ -989,7 +1112,7 @@ class Robot:
             goal, opening = self._first_reachable(plans, label)
             allow_down = {(self.scene.bodies[target.obj], None)}
         elif self.held is not None:
-            goal, self._release_open = self._place_plan(target)
+            goal, self._release_open, target = self._reachable_place(target, label)
             opening = -1.0
         else:
             p = target.position
@@ -1053,7 +1176,9 @@ class Robot:
         """Close the gripper on the object at the tool; constrain it once both fingers touch it."""
         self._step_label = label
         if self.held is not None:
-            raise RobotFailure("not_held", f"{label}: the gripper already holds the {self.held.obj}")
+            raise RobotFailure(
+                "not_held", f"{label}: the gripper already holds the {self.held.obj}"
+            )
         if self.at is None or self.at.rel is not None:
             raise RobotFailure("no_target", f"{label}: the arm was not moved to an object")
         obj = self.at.obj
@@ -1067,7 +1192,9 @@ class Robot:
         hand = self._link_com(self.body, HAND_LINK)
         objp = self.object_pose(obj)
         below = [
-            c for c in pb.getContactPoints(bodyA=body, physicsClientId=self.client) if int(c[2]) != self.body
+            c
+            for c in pb.getContactPoints(bodyA=body, physicsClientId=self.client)
+            if int(c[2]) != self.body
         ]
         lowest = min((float(c[5][2]) for c in below), default=objp[2, 3] - self.spec(obj).half[2])
         cid = self._fix(HAND_LINK, hand, body, -1, objp)
@@ -1151,13 +1278,32 @@ class Robot:
             for _ in range(RELEASE_STEPS):
                 self.step()
                 a, b = self.fingers()
-                if abs(a - self._finger_target[0]) < 5e-4 and abs(b - self._finger_target[1]) < 5e-4:
+                if (
+                    abs(a - self._finger_target[0]) < 5e-4
+                    and abs(b - self._finger_target[1]) < 5e-4
+                ):
                     break
             self.wait(SETTLE_OBJECT_STEPS)
+            if not self._rests(body):
+                # still hanging between the fingers (friction): open them all the way
+                self._finger_target = [FINGER_MAX, FINGER_MAX]
+                self.wait(FINGER_STEPS)
+                self.wait(SETTLE_OBJECT_STEPS)
+                if not self._rests(body):
+                    raise RobotFailure(
+                        "grasp", f"{label}: the {obj} did not come free of the fingers"
+                    )
         finally:
             self._allowed = set()
         self._released = {(body, None)}
         return obj
+
+    def _rests(self, body: int) -> bool:
+        """Does ``body`` touch anything but the arm (it is not hanging in the gripper)?"""
+        return any(
+            int(c[2]) != self.body
+            for c in pb.getContactPoints(bodyA=body, physicsClientId=self.client)
+        )
 
     def retreat(self, label: str = "retreat") -> None:
         """Lift the hand clear of everything below it (the end of a program)."""
@@ -1200,7 +1346,7 @@ class Robot:
         if rot[1, 2] > 0:
             rot = down_rotation((1.0, 0.0, 0.0), -HANDLE_TILT)
         grasp = self._goal_choice(transform(rot, handle + np.asarray(HANDLE_OFFSET)), label)
-        parts = {(d.body, d.handle_link), (d.body, d.tray_link)}
+        parts: set[tuple[int, int | None]] = {(d.body, d.handle_link), (d.body, d.tray_link)}
         self._travel(grasp, f"{label} (reach the handle)", FINGER_MAX, parts)
         self._allowed = set(parts)
         try:
@@ -1208,7 +1354,9 @@ class Robot:
         finally:
             self._allowed = set()
         hand = self._link_com(self.body, HAND_LINK)
-        cid = self._fix(HAND_LINK, hand, d.body, d.handle_link, self._link_com(d.body, d.handle_link))
+        cid = self._fix(
+            HAND_LINK, hand, d.body, d.handle_link, self._link_com(d.body, d.handle_link)
+        )
         riders = self._riders(name)
         self._allowed = parts | {(self.scene.bodies[r], None) for r in riders}
         try:
@@ -1239,5 +1387,3 @@ class Robot:
     def _riders(self, drawer: str) -> list[str]:
         sup = self.supports()
         return [o for o, (k, ref) in sup.items() if k == "in" and ref == drawer]
-
-

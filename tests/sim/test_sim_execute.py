@@ -1,0 +1,140 @@
+"""The simulated Panda runs programs: ground truth matches the strict world, impossible and
+unreachable steps end with ok false and a clear error, read-back sees stacks and containment."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from longvil.bench.dataset import load_task
+from longvil.errors import DatasetError
+from longvil.sim._pybullet import pb
+from longvil.sim.execute import execute_program, ground_truth_program, read_program
+from longvil.sim.readback import read_state
+from longvil.sim.scene import build_scene
+from tests.sim.support import BLOCKS, blocks_task, write_task
+
+
+def test_ground_truth_program_runs_and_matches_the_strict_world(tmp_path: Path) -> None:
+    task = blocks_task(tmp_path)
+    res = execute_program(task, ground_truth_program(task))
+    assert res.ok and res.matches_symbolic, (res.errors, res.differences)
+    assert [s.action for s in res.steps] == BLOCKS["action_sequences"]
+    objs = res.physical.objects
+    assert objs["orange cube"].support == "on" and objs["orange cube"].ref == "red cylinder"
+    cuboid, cylinder = objs["green cuboid"], objs["red cylinder"]
+    assert cuboid.support == "table"
+    # 'right' = +x at the strict world's relation distance (0.10 m), within a centimetre
+    assert math.hypot(cuboid.position[0] - (cylinder.position[0] + 0.10),
+                      cuboid.position[1] - cylinder.position[1]) < 0.01  # fmt: skip
+    out = res.to_json()
+    for key in ("ok", "matches_symbolic", "physical", "symbolic", "errors", "steps"):
+        assert key in out
+    assert out["symbolic"]["objects"]["orange cube"]["support"] == "on"
+    assert res.sim_seconds > 0 and all(s.sim_seconds > 0 for s in res.steps)
+
+
+IMPOSSIBLE = [
+    # picking the bottom of a stack
+    (
+        "a=getpos('orange cube')\nmoveto(a)\npick()\nb=getpos('red cylinder','top')\nmoveto(b)\n"
+        "place()\nc=getpos('red cylinder')\nmoveto(c)\npick()\n",
+        "precondition",
+        9,
+        "is on top of it",
+    ),
+    ("p=getpos('red cylinder','left')\nmoveto(p)\nplace()\n", "precondition", 3, "holds nothing"),
+    ("open()\n", "precondition", 1, "drawer"),
+    ("p=getpos('golden banana')\nmoveto(p)\npick()\n", "unknown_object", 3, "golden banana"),
+    ("import os\nos.system('true')\n", "program", 1, "not allowed"),
+]
+
+
+@pytest.mark.parametrize(("program", "kind", "line", "words"), IMPOSSIBLE)
+def test_impossible_steps_end_with_ok_false_and_a_clear_error(
+    tmp_path: Path, program: str, kind: str, line: int, words: str
+) -> None:
+    res = execute_program(blocks_task(tmp_path), program)
+    assert not res.ok
+    assert len(res.errors) == 1
+    err = res.errors[0]
+    assert err.kind == kind and err.line == line and words in err.message, err
+    # nothing it did not do is reported: the blocks stand where the read-back finds them
+    assert res.physical.objects["green cuboid"].support == "table"
+
+
+def test_an_unreachable_placement_is_reported_not_faked(tmp_path: Path) -> None:
+    data = json.loads(json.dumps(BLOCKS))
+    # the cuboid far out on the right, near the camera: 'right' of it is beyond the arm's reach
+    data["positions"]["green cuboid"] = {"x": 0.5, "y": -0.12, "z": 0.022}
+    task = load_task(write_task(tmp_path, data))
+    prog = "a=getpos('orange cube')\nmoveto(a)\npick()\nb=getpos('green cuboid','right')\nmoveto(b)\nplace()\n"
+    res = execute_program(task, prog)
+    assert not res.ok
+    assert res.errors[0].kind == "unreachable" and res.errors[0].line == 5
+    assert "cannot reach" in res.errors[0].message
+    assert res.physical.held == "orange cube"
+    assert not res.matches_symbolic
+
+
+def test_read_back_of_a_stack_and_a_box(tmp_path: Path) -> None:
+    task = load_task(
+        write_task(
+            tmp_path,
+            {
+                **BLOCKS,
+                "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
+                "positions": {
+                    **BLOCKS["positions"],
+                    "blue box": {"x": 0.25, "y": -0.6, "z": 0.035},
+                },
+            },
+        )
+    )
+    client = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(client, task)
+        cyl = scene.bodies["red cylinder"]
+        (x, y, _), _ = pb.getBasePositionAndOrientation(cyl, physicsClientId=client)
+        quat = [0.0, 0.0, 0.0, 1.0]
+        pb.resetBasePositionAndOrientation(
+            scene.bodies["orange cube"], [x, y, 0.06 + 0.025 + 0.001], quat, physicsClientId=client
+        )
+        pb.resetBasePositionAndOrientation(
+            scene.bodies["green cuboid"], [0.25, -0.6, 0.005 + 0.022 + 0.001], quat,
+            physicsClientId=client,
+        )  # fmt: skip
+        for _ in range(240):
+            pb.stepSimulation(physicsClientId=client)
+        state = read_state(scene)
+    finally:
+        pb.disconnect(client)
+    assert (state.objects["orange cube"].support, state.objects["orange cube"].ref) == (
+        "on",
+        "red cylinder",
+    )
+    assert (state.objects["green cuboid"].support, state.objects["green cuboid"].ref) == (
+        "in",
+        "blue box",
+    )
+    assert state.objects["red cylinder"].support == "table"
+    ws = state.world_state()
+    assert ws.supports["orange cube"].ref == "red cylinder"
+
+
+def test_read_program_takes_result_json_or_a_program_file(tmp_path: Path) -> None:
+    result = tmp_path / "Result.json"
+    result.write_text(json.dumps({"code": BLOCKS["code"][:1]}), encoding="utf-8")
+    assert "getpos('orange cube')" in read_program(result)
+    plain = tmp_path / "p.py"
+    plain.write_text("open()\n", encoding="utf-8")
+    assert read_program(plain) == "open()\n"
+    with pytest.raises(DatasetError, match="no such file"):
+        read_program(tmp_path / "missing.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{", encoding="utf-8")
+    with pytest.raises(DatasetError, match="not valid JSON"):
+        read_program(bad)
