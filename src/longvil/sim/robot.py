@@ -42,6 +42,7 @@ step means to touch, pressing harder than :data:`COLLISION_FORCE`; lighter touch
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -114,6 +115,7 @@ MIN_SEGMENT = 0.35  # s
 SETTLE_STEPS = 90  # most steps to wait for the arm to reach the end of a path
 HOVER_CLEARANCE = 0.045  # m between the lowest part of hand or load and the tallest obstacle
 MIN_DESCENT = 0.06  # m: the last part of a move is always a vertical approach this long
+DROP_DESCENT = 0.02  # m: ... a shorter one to a release over a container's rim
 MAX_HOVER = 0.40  # m: tool height cap
 #: how far a joint-space move may stray from the straight tool path it replaces, where the arm
 #: cannot follow the line itself (up and down near objects; across, above everything)
@@ -132,6 +134,14 @@ RELEASE_OPEN = 0.005  # m each finger opens to let go (less where neighbours are
 #: how much higher an object may be let go of so the opening fingers clear what is beside it
 RELEASE_LIFT_TABLE = 0.06
 RELEASE_LIFT_CONTAINER = 0.08
+#: an object put into a container is let go of with its lowest point this far above the
+#: rim (and anything else within DROP_MARGIN of it), then drops in
+DROP_OVER_RIM = 0.015
+DROP_MARGIN = 0.02
+#: per finger, how far the fingers open to let go of an object above a container
+DROP_OPEN = 0.012
+#: most steps to wait for a dropped object to come to rest
+DROP_SETTLE_STEPS = 180
 SPOT_STEP = 0.004  # m between candidate spots on a container's floor
 #: tilts (rad) of the hand about its across axis tried for a grasp, level first
 GRASP_TILTS = (0.0, 0.1, -0.1, 0.2, -0.2, 0.3, -0.3, 0.4, -0.4)
@@ -153,10 +163,21 @@ DRAWER_TOLERANCE = 0.015  # m: how close to fully open / closed the tray must en
 # -- collisions -------------------------------------------------------------------------------
 
 COLLISION_FORCE = 8.0  # N
+#: Hand, fingers or the held object brushing a container (a bowl's or the box's wall, the
+#: drawer's carcass or tray) is a collision only above this force: reaching into a bin, a
+#: gripper grazes its walls, and the Panda's own contact detection defaults to about 20 N
+#: (franka_ros' nominal Cartesian force thresholds).  Arm links touching anything, and hand or
+#: load pressing on the other objects, keep :data:`COLLISION_FORCE`; a container shoved out of
+#: place still shows in the read-back.
+FIXTURE_FORCE = 20.0  # N
 
 #: how far (and in what steps) an out-of-reach table placement may move towards the base
 REACH_NUDGE_MAX = 0.025
 REACH_NUDGE_STEP = 0.005
+#: most nudged placements whose reach is checked (inverse kinematics) per round
+NUDGE_TRIES = 6
+#: a table release raised no more than this leaves the fingers room beside the object
+PLACE_LIFT_ROOMY = 0.004
 
 
 class RobotFailure(Exception):
@@ -410,6 +431,10 @@ class Robot:
         }
         self.link_names[-1] = "panda_link0"
         self.names = {b: n for n, b in scene.bodies.items()}
+        #: containers and the drawer: walls a reaching hand may graze (:data:`FIXTURE_FORCE`)
+        self._fixtures = {
+            b for n, b in scene.bodies.items() if scene.specs[n].interior is not None
+        }
         self.names[scene.table] = "table"
         if scene.floor is not None:
             self.names[scene.floor] = "floor"
@@ -431,6 +456,7 @@ class Robot:
         self._released: set[tuple[int, int | None]] = set()
         self._finger_target = [FINGER_MAX, FINGER_MAX]
         self._finger_force = GRIP_FORCE
+        self._dropping = False
         self._q_cmd = np.asarray(HOME_Q, dtype=np.float64)
         for j, v in zip(ARM_JOINTS, HOME_Q, strict=True):
             pb.resetJointState(self.body, j, v, physicsClientId=self.client)
@@ -544,7 +570,7 @@ class Robot:
 
     def _check_contacts(self) -> None:
         held_body = self.scene.bodies[self.held.obj] if self.held is not None else None
-        hits: list[tuple[str, str, float, bool]] = []
+        hits: list[tuple[str, str, float, bool, bool]] = []
         for c in pb.getContactPoints(bodyA=self.body, physicsClientId=self.client):
             other, link_a, link_b, force = int(c[2]), int(c[3]), int(c[4]), float(c[9])
             if (
@@ -560,6 +586,7 @@ class Robot:
                     self._describe(other, link_b),
                     force,
                     arm_link,
+                    other in self._fixtures,
                 )
             )
         if held_body is not None and self.held is not None:
@@ -572,10 +599,16 @@ class Robot:
                 ):
                     continue
                 hits.append(
-                    (f"the held {self.held.obj}", self._describe(other, link_b), force, False)
+                    (
+                        f"the held {self.held.obj}",
+                        self._describe(other, link_b),
+                        force,
+                        False,
+                        other in self._fixtures,
+                    )
                 )
-        for what, hit, force, hard in hits:
-            if hard or force > COLLISION_FORCE:
+        for what, hit, force, hard, fixture in hits:
+            if hard or force > (FIXTURE_FORCE if fixture else COLLISION_FORCE):
                 raise RobotFailure(
                     "collision", f"{what} hit the {hit} ({force:.1f} N) during {self._step_label}"
                 )
@@ -992,10 +1025,12 @@ class Robot:
         plans.append((tool, half_across + min(GRASP_GAP, FINGER_MAX - half_across)))
         return plans
 
-    def _place_plan(self, target: Target) -> tuple[Mat, float]:
-        """Tool pose to let go of the held object at ``target`` and the release opening: the
-        object as it was picked up, over the target, raised (a drop) only as far as fingers and
-        hand need to clear what is beside it."""
+    def _place_plan(self, target: Target) -> tuple[Mat, float, float]:
+        """Tool pose to let go of the held object at ``target``, the release opening and how
+        far it is raised for fingers, hand and load to clear everything there (``inf``: they
+        do not clear): the object as it was picked
+        up, over the target, raised (a drop) only as far as fingers and hand need to clear what
+        is beside it (into a container: over its rim, :meth:`_drop_lift`)."""
         assert self.held is not None
         held = self.held.obj
         goal_obj = transform(self.held.rotation, target.position)
@@ -1007,19 +1042,46 @@ class Robot:
         fingers = max(self.fingers())
         sides = finger_sides(tool[:2, 3], (fingers, fingers), along_y, obstacles)
         into = target.rel is Relation.INTO
-        max_lift = RELEASE_LIFT_CONTAINER if into else RELEASE_LIFT_TABLE
-        lift = 0.0
+        load_clear = into or self._load_clear(target, obstacles)
+        lift = self._drop_lift(target, obstacles) if into else 0.0
+        max_lift = lift + (RELEASE_LIFT_CONTAINER if into else RELEASE_LIFT_TABLE)
         while lift <= max_lift + 1e-9:
             out = tool.copy()
             out[2, 3] += lift
-            for opening in (0.006, 0.005, 0.004, 0.003):
+            for opening in ((DROP_OPEN,) if into else ()) + (0.006, 0.005, 0.004, 0.003):
                 tip = tool[2, 3] + lift - FINGER_TIP_BELOW_TCP
                 if fingers_clear(sides, opening, tip) and gripper_clear(
                     out, fingers + opening, obstacles
                 ):
-                    return out, opening
+                    return out, opening, lift if load_clear else math.inf
             lift += 0.002
-        return tool, RELEASE_OPEN
+        return tool, RELEASE_OPEN, math.inf
+
+    def _load_clear(self, target: Target, obstacles: Sequence[tuple[Rect, float]]) -> bool:
+        """Does the held object's footprint at a table ``target`` keep clear of everything
+        standing there (its own support aside)?"""
+        assert self.held is not None
+        lo, hi = self.upright_box(self.held.obj)
+        hx, hy = (hi[0] - lo[0]) / 2 + 0.002, (hi[1] - lo[1]) / 2 + 0.002
+        x, y, _ = target.position
+        area = (x - hx, y - hy, x + hx, y + hy)
+        return not any(t > 0.0 and rects_overlap(area, r) for r, t in obstacles)
+
+    def _drop_lift(self, target: Target, obstacles: Sequence[tuple[Rect, float]]) -> float:
+        """How far above ``target`` an object put into a container is let go of: its lowest
+        point :data:`DROP_OVER_RIM` above every wall (and content) within
+        :data:`DROP_MARGIN` of its footprint there, so the fingers never reach into the
+        container; the object drops onto the spot and settles (bin picking's usual release)."""
+        assert self.held is not None
+        lo, hi = self.upright_box(self.held.obj)
+        centre = self.object_pose(self.held.obj)[:3, 3]
+        box_lo, _ = self.aabb(self.held.obj)
+        below = float(centre[2]) - box_lo[2]  # the held object's lowest point under its centre
+        hx, hy = (hi[0] - lo[0]) / 2 + DROP_MARGIN, (hi[1] - lo[1]) / 2 + DROP_MARGIN
+        x, y, z = target.position
+        area = (x - hx, y - hy, x + hx, y + hy)
+        top = max((t for r, t in obstacles if rects_overlap(area, r)), default=0.0)
+        return max(0.0, top + DROP_OVER_RIM - (z - below))
 
     def _goal_choice(self, goal: Mat, what: str, pivot: Floats | None = None) -> Mat:
         """``goal`` or its twin with the fingers swapped (the gripper is symmetric): whichever the
@@ -1053,33 +1115,74 @@ class Robot:
         return min(options, key=lambda o: o[0])[1]
 
     def _reachable_place(self, target: Target, label: str) -> tuple[Mat, float, Target]:
-        """The place pose of ``target``; a table placement the arm cannot reach (the front
-        corners, at full stretch) is moved towards the arm's base by up to
-        :data:`REACH_NUDGE_MAX` (half the benchmark's final-state tolerance), and the
-        shift is logged in :attr:`warnings`.  Anything further is reported as unreachable."""
-        goal, release = self._place_plan(target)
+        """The place pose of ``target``.  A table placement whose fingers, hand or load would
+        not clear what is beside it (a box wall next to a ``behind`` spot), or that the arm
+        cannot reach (the front corners, at full stretch), may move by up to
+        :data:`REACH_NUDGE_MAX` (half the benchmark's final-state tolerance) away from the
+        reference along the relation's axis and towards the arm's base; the shift is logged
+        in :attr:`warnings`.  Anything further is reported as unreachable (or, if it does not
+        clear, by the collision check)."""
+        goal, release, _ = self._place_plan(target)
         if target.support != "table":
             return goal, release, target
-        first: RobotFailure | None = None
         p = np.asarray(target.position, dtype=np.float64)
         towards = np.array([BASE_POSITION[0] - p[0], BASE_POSITION[1] - p[1], 0.0])
         towards /= max(float(np.linalg.norm(towards)), 1e-9)
-        for shift in np.arange(0.0, REACH_NUDGE_MAX + 1e-9, REACH_NUDGE_STEP):
+        away = np.zeros(3)
+        if target.rel is not None and target.rel is not Relation.TOP:
+            dx, dy = target.rel.axis
+            away = np.array([float(dx), float(dy), 0.0])
+        steps = np.arange(0.0, REACH_NUDGE_MAX + 1e-9, REACH_NUDGE_STEP)
+        shifts = sorted(
+            {
+                (round(float(a), 4), round(float(b), 4))
+                for a in (steps if away.any() else [0.0])
+                for b in steps
+                if float(np.linalg.norm(away * a + towards * b)) <= REACH_NUDGE_MAX + 1e-9
+            },
+            key=lambda ab: (float(np.linalg.norm(away * ab[0] + towards * ab[1])), ab),
+        )
+        first: RobotFailure | None = None
+        reason = "out of reach at full stretch"
+        if self._place_plan(target)[2] > PLACE_LIFT_ROOMY:
+            reason = "to clear what is beside it"
+        plans = []
+        for a, b in shifts:
             moved = Target(
-                target.obj, target.rel, tuple(float(v) for v in p + towards * shift),  # type: ignore[arg-type]
+                target.obj, target.rel,
+                tuple(float(v) for v in p + away * a + towards * b),  # type: ignore[arg-type]
                 target.yaw, target.support,
             )  # fmt: skip
-            goal, release = self._place_plan(moved)
+            goal, release, lift = self._place_plan(moved)
+            # fingers with room at the natural height first (the object can be picked up there
+            # again), then the least raised release that clears, then (nearer the arm only)
+            # whatever is in reach
+            tier = 0 if lift <= PLACE_LIFT_ROOMY else 1 if math.isfinite(lift) else 2
+            if tier == 2 and a > 0:
+                continue
+            plans.append((tier, lift if tier == 1 else 0.0, a, b, goal, release, moved))
+        plans.sort(key=lambda t: t[:2])
+        tries: Counter[int] = Counter()
+        tried: set[tuple[float, float]] = set()
+        # each tier's first few, then (out of reach) every spot nearer the arm
+        for i, (tier, _, a, b, goal, release, moved) in enumerate(
+            plans + [pl for pl in plans if pl[2] == 0.0]
+        ):
+            if (a, b) in tried or (i < len(plans) and tries[tier] >= NUDGE_TRIES):
+                continue
+            tries[tier] += 1
+            tried.add((a, b))
             try:
                 self._goal_choice(goal, label, moved.position)
             except RobotFailure as exc:
                 first = first or exc
                 continue
+            shift = float(np.linalg.norm(away * a + towards * b))
             if shift > 0:
+                rel = target.rel.value if target.rel else ""
                 self.warnings.append(
-                    f"{label}: placed {shift * 1000:.0f} mm nearer the arm than "
-                    f"getpos({target.obj!r},{target.rel.value if target.rel else ''!r}) "
-                    "(out of reach at full stretch)"
+                    f"{label}: placed {shift * 1000:.0f} mm from getpos({target.obj!r},"
+                    f"{rel!r}) ({reason})"
                 )
             return goal, release, moved
         assert first is not None
@@ -1102,6 +1205,7 @@ class Robot:
         self._step_label = label
         allow_down: set[tuple[int, int | None]] = set()
         self._release_open = RELEASE_OPEN
+        self._dropping = target.rel is Relation.INTO and self.held is not None
         if target.rel is None:
             if self.held is not None and target.obj == self.held.obj:
                 raise RobotFailure("no_target", f"{label}: the {target.obj} is in the gripper")
@@ -1138,9 +1242,11 @@ class Robot:
         start = self.tool_pose()
         p0, p1 = start[:3, 3], goal[:3, 3]
         below = self._lowest_below_tool()
+        # a drop over a container's rim is already above everything there
+        descent = DROP_DESCENT if self._dropping else MIN_DESCENT
         hover = max(
             p0[2],
-            p1[2] + MIN_DESCENT,
+            p1[2] + descent,
             self._obstacle_top(p0, p1) + HOVER_CLEARANCE + below,
         )
         hover = max(min(hover, MAX_HOVER), p1[2], p0[2])
@@ -1284,6 +1390,13 @@ class Robot:
                 ):
                     break
             self.wait(SETTLE_OBJECT_STEPS)
+            if self.at.rel is Relation.INTO:
+                # dropped in over the rim: wait for it to come to rest
+                for _ in range(DROP_SETTLE_STEPS):
+                    v, w = pb.getBaseVelocity(body, physicsClientId=self.client)
+                    if max(abs(c) for c in (*v, *w)) < 0.01:
+                        break
+                    self.step()
             if not self._rests(body):
                 # still hanging between the fingers (friction): open them all the way
                 self._finger_target = [FINGER_MAX, FINGER_MAX]
