@@ -187,6 +187,14 @@ def _filled_later(located: list[LocatedAction], k: int) -> set[str]:
     }
 
 
+def _picked_again(located: list[LocatedAction], k: int) -> bool:
+    """Is the object held at action ``k`` picked up again after it?"""
+    held = next(
+        (la.action.obj for la in reversed(located[: k + 1]) if la.action.op is Op.PICK), None
+    )
+    return any(la.action.op is Op.PICK and la.action.obj == held for la in located[k + 1 :])
+
+
 StepCallback = Callable[[int, int], None]
 
 
@@ -242,6 +250,7 @@ def execute_program(
                         la.action, k, la.line
                     )  # nothing moves for an impossible step
                     robot.pack = _filled_later(located, k)
+                    robot.repick = _picked_again(located, k)
                     assert obj is not None  # the interpreter resolved the target
                     robot.moveto(robot.getpos(obj, rel), label=f"line {st.line}: moveto")
                     continue

@@ -142,7 +142,10 @@ DROP_MARGIN = 0.02
 DROP_OPEN = 0.012
 #: most steps to wait for a dropped object to come to rest
 DROP_SETTLE_STEPS = 180
-SPOT_STEP = 0.004  # m between candidate spots on a container's floor
+SPOT_STEP = 0.004
+#: a spot in a container is roomy when the fingers have this approach gap beside the object
+#: (with a few millimetres for where a dropped object comes to rest)
+REGRASP_GAP = 0.010  # m between candidate spots on a container's floor
 #: tilts (rad) of the hand about its across axis tried for a grasp, level first
 GRASP_TILTS = (0.0, 0.1, -0.1, 0.2, -0.2, 0.3, -0.3, 0.4, -0.4)
 #: turns (rad) of the finger axis away from across the object, tried after the tilts; the pads
@@ -451,6 +454,8 @@ class Robot:
         #: containers that more objects will go into later in the program (set by the
         #: executor, which knows the program): these are packed like the sampler packs them
         self.pack: set[str] = set()
+        #: the object now held is to be picked up again later (set by the executor)
+        self.repick = False
         self._step_label = "start"
         self._allowed: set[tuple[int, int | None]] = set()
         self._released: set[tuple[int, int | None]] = set()
@@ -877,6 +882,7 @@ class Robot:
             reach = max(self.fingers())
         else:
             half, along_y, grip, reach = (0.02, 0.02), True, 0.02, 0.02
+            tool = None
         tip = floor + DROP_CLEARANCE + grip - FINGER_TIP_BELOW_TCP
         sup = self.supports()
         taken: list[Rect] = []
@@ -905,6 +911,21 @@ class Robot:
                 margin = finger_margin(
                     finger_sides(fingers_at, (reach, reach), along_y, obstacles), tip
                 )
+                # room for the approach gap of a later grasp, not just for the fingers
+                margin -= REGRASP_GAP
+                if margin >= 0.0 and tool is not None:
+                    # the hand above the fingers must clear the walls (the drawer's carcass) too
+                    at = tool.copy()
+                    at[:3, 3] = (fingers_at[0], fingers_at[1], tip + FINGER_TIP_BELOW_TCP)
+                    if not gripper_clear(at, reach + REGRASP_GAP, obstacles):
+                        margin = -1e-3
+                if held is not None:
+                    # or the fingers closing across its other side, at its centre
+                    other_half = half[0] if along_y else half[1]
+                    gap_b = min(REGRASP_GAP, FINGER_MAX - other_half)
+                    if gap_b >= GRASP_MIN_GAP:
+                        sides_b = finger_sides((x, y), half, not along_y, obstacles)
+                        margin = max(margin, finger_margin(sides_b, tip) - gap_b)
                 if margin >= 0.0:
                     roomy.append((-round(math.hypot(dx, dy), 3), dy, dx, margin))
                 elif tight is None or margin > tight[0]:
@@ -916,7 +937,11 @@ class Robot:
         if roomy:
             # like a person filling a box: against the wall, the far side first (room is left
             # for more), wherever the fingers still fit
-            _, dy, dx, _ = min(roomy)
+            if self.repick:
+                # it is to be picked up again: the roomiest spot
+                _, dy, dx, _ = max(roomy, key=lambda r: (round(r[3], 3), r[:3]))
+            else:
+                _, dy, dx, _ = min(roomy)
             return (cx + dx, cy + dy, floor)
         if tight is None:
             return None
