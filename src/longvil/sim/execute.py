@@ -251,6 +251,32 @@ def execute_program(
                     )  # nothing moves for an impossible step
                     robot.pack = _filled_later(located, k)
                     robot.repick = _picked_again(located, k)
+                    robot.picked_later = {
+                        la_.action.obj
+                        for la_ in located[k + 1 :]
+                        if la_.action.op is Op.PICK and la_.action.obj
+                    }
+                    robot.later_into = {}
+                    for later in located[k + 1 :]:
+                        la_ = later.action
+                        if la_.op is Op.PLACE and la_.rel is Relation.INTO and la_.obj:
+                            put = next(
+                                (
+                                    p.action.obj
+                                    for p in reversed(located[: located.index(later)])
+                                    if p.action.op is Op.PICK
+                                ),
+                                None,
+                            )
+                            if put is not None:
+                                robot.later_into.setdefault(la_.obj, []).append(put)
+                    robot.more_into = {
+                        la.action.obj
+                        for la in located[k + 1 :]
+                        if la.action.op is Op.PLACE
+                        and la.action.rel is Relation.INTO
+                        and la.action.obj
+                    }
                     assert obj is not None  # the interpreter resolved the target
                     robot.moveto(robot.getpos(obj, rel), label=f"line {st.line}: moveto")
                     continue

@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 
 from longvil.domain import Relation
 from longvil.sim._pybullet import pb
-from longvil.sim.catalog import TABLE_CENTRE, TABLE_HALF, ObjectSpec
+from longvil.sim.catalog import TABLE_CENTRE, TABLE_HALF, Interior, ObjectSpec
 from longvil.sim.grasp import Rect, finger_margin, finger_sides, fingers_clear, gripper_clear
 from longvil.sim.kinematics import (
     Chain,
@@ -143,6 +143,8 @@ DROP_OPEN = 0.012
 #: most steps to wait for a dropped object to come to rest
 DROP_SETTLE_STEPS = 180
 SPOT_STEP = 0.004
+#: how many of the best spots in a container are checked for leaving room for later objects
+LOOKAHEAD_SPOTS = 400
 #: a spot in a container is roomy when the fingers have this approach gap beside the object
 #: (with a few millimetres for where a dropped object comes to rest)
 REGRASP_GAP = 0.010  # m between candidate spots on a container's floor
@@ -456,6 +458,12 @@ class Robot:
         self.pack: set[str] = set()
         #: the object now held is to be picked up again later (set by the executor)
         self.repick = False
+        #: objects that are picked up after the current action (set by the executor)
+        self.picked_later: set[str] = set()
+        #: containers that an ``into`` later in the program fills further
+        self.more_into: set[str] = set()
+        #: container → the objects an ``into`` later in the program puts there
+        self.later_into: dict[str, list[str]] = {}
         self._step_label = "start"
         self._allowed: set[tuple[int, int | None]] = set()
         self._released: set[tuple[int, int | None]] = set()
@@ -873,12 +881,16 @@ class Robot:
         if held is not None:
             lo, hi = self.upright_box(held)
             half = ((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2)
+            centre = self.object_pose(held)[:3, 3]
             tool = self.tool_pose()
+            # the load is turned square to the container before it is let go of
+            turn = axis_angle_matrix((0.0, 0.0, 1.0), self._square_turn(container))
+            grip = float(tool[2, 3]) - lo[2]
+            tool[:3, :3] = turn @ tool[:3, :3]
             axis = tool[:3, 1]
             along_y = abs(axis[1]) >= abs(axis[0])
-            grip = float(tool[2, 3]) - lo[2]
-            centre = self.object_pose(held)[:3, 3]
-            offset = (float(tool[0, 3] - centre[0]), float(tool[1, 3] - centre[1]))
+            off = turn @ (tool[:3, 3] - centre)
+            offset = (float(off[0]), float(off[1]))
             reach = max(self.fingers())
         else:
             half, along_y, grip, reach = (0.02, 0.02), True, 0.02, 0.02
@@ -891,9 +903,28 @@ class Robot:
                 a, b = self.upright_box(other)
                 taken.append((a[0] - 0.003, a[1] - 0.003, b[0] + 0.003, b[1] + 0.003))
         obstacles = self._neighbours({held} if held is not None else set())
+        # contents to be picked up again: the new object must leave their fingers room
+        repicks: list[tuple[tuple[float, float], tuple[float, float], float, list[float]]] = []
+        load_h = (hi[2] - lo[2]) if held is not None else 0.04
+        for other, (kind, ref) in sup.items():
+            if kind == "in" and ref == container and other in self.picked_later:
+                a, b = self.upright_box(other)
+                o_c = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+                o_h = ((b[0] - a[0]) / 2, (b[1] - a[1]) / 2)
+                o_tip = a[2] + max(b[2] - a[2] - GRASP_DEPTH, GRASP_FLOOR) - FINGER_TIP_BELOW_TCP
+                base = []
+                for ax_y in (True, False):
+                    across = o_h[1] if ax_y else o_h[0]
+                    gap = min(REGRASP_GAP, FINGER_MAX - across)
+                    if gap < GRASP_MIN_GAP:
+                        base.append(-math.inf)
+                        continue
+                    sd = finger_sides(o_c, o_h, ax_y, obstacles)
+                    base.append(finger_margin(sd, o_tip) - gap)
+                repicks.append((o_c, o_h, o_tip, base))
         roomy: list[tuple[float, float, float, float]] = []
-        tight: tuple[float, float, float] | None = None
-        packed: tuple[float, float, float] | None = None  # the sampler's order, room or not
+        tights: list[tuple[float, float, float]] = []
+        packed_all: list[tuple[float, float, float]] = []  # the sampler's order, room or not
         n_x, n_y = int(interior.hx / SPOT_STEP), int(interior.hy / SPOT_STEP)
         for i in range(-n_x, n_x + 1):
             for j in range(-n_y, n_y + 1):
@@ -905,8 +936,6 @@ class Robot:
                 if any(rects_overlap(r, t) for t in taken):
                     continue
                 key = (-round(math.hypot(dx, dy), 3), dy, dx)
-                if packed is None or key < packed:
-                    packed = key
                 fingers_at = (x + offset[0], y + offset[1])
                 margin = finger_margin(
                     finger_sides(fingers_at, (reach, reach), along_y, obstacles), tip
@@ -926,26 +955,83 @@ class Robot:
                     if gap_b >= GRASP_MIN_GAP:
                         sides_b = finger_sides((x, y), half, not along_y, obstacles)
                         margin = max(margin, finger_margin(sides_b, tip) - gap_b)
+                if repicks:
+                    new_part = [(r, floor + load_h)]
+                    for o_c, o_h, o_tip, base in repicks:
+                        best = -math.inf
+                        for ax_y, m0 in zip((True, False), base, strict=True):
+                            if m0 == -math.inf:
+                                continue
+                            across = o_h[1] if ax_y else o_h[0]
+                            gap = min(REGRASP_GAP, FINGER_MAX - across)
+                            sd = finger_sides(o_c, o_h, ax_y, new_part)
+                            best = max(best, min(m0, finger_margin(sd, o_tip) - gap))
+                        margin = min(margin, best)
+                packed_all.append(key)
                 if margin >= 0.0:
                     roomy.append((-round(math.hypot(dx, dy), 3), dy, dx, margin))
-                elif tight is None or margin > tight[0]:
-                    tight = (margin, x, y)
-        if container in self.pack and packed is not None:
+                else:
+                    tights.append((margin, x, y))
+        pack = container in self.pack
+        order: list[tuple[float, float]] = []  # (dx, dy), best first
+        if pack:
             # more is to go in: against the wall, far side first, as the sampler packs it; the
             # object is let go of higher where the fingers have no room beside it
-            return (cx + packed[2], cy + packed[1], floor)
-        if roomy:
+            order = [(o[2], o[1]) for o in sorted(packed_all)]
+        else:
             # like a person filling a box: against the wall, the far side first (room is left
-            # for more), wherever the fingers still fit
-            if self.repick:
-                # it is to be picked up again: the roomiest spot
-                _, dy, dx, _ = max(roomy, key=lambda r: (round(r[3], 3), r[:3]))
+            # for more), wherever the fingers still fit; an object to be picked up again when
+            # nothing else goes in: the roomiest spot; without room for the fingers: the least
+            # tight
+            if self.repick and container not in self.more_into:
+                roomy.sort(key=lambda r: (-round(r[3], 3), r[:3]))
             else:
-                _, dy, dx, _ = min(roomy)
-            return (cx + dx, cy + dy, floor)
-        if tight is None:
+                roomy.sort()
+            order = [(r[2], r[1]) for r in roomy]
+            order += [(t[1] - cx, t[2] - cy) for t in sorted(tights, reverse=True)]
+        if not order:
             return None
-        return (tight[1], tight[2], floor)
+        later = [
+            o
+            for o in self.later_into.get(container, [])
+            if o != held and sup.get(o, ("", None)) != ("in", container)
+        ]
+        if later:
+            # leave room for what the program puts in later (by footprint, squared)
+            for dx, dy in order[:LOOKAHEAD_SPOTS]:
+                mine = rect_at(cx + dx, cy + dy, half)
+                if self._room_for(later, [*taken, mine], cx, cy, interior):
+                    return (cx + dx, cy + dy, floor)
+        dx, dy = order[0]
+        return (cx + dx, cy + dy, floor)
+
+    def _room_for(
+        self, objs: Sequence[str], taken: list[Rect], cx: float, cy: float, interior: Interior
+    ) -> bool:
+        """Do ``objs`` all still fit (footprints, squared, packed outwards one by one)?"""
+        taken = list(taken)
+        n_x, n_y = int(interior.hx / SPOT_STEP), int(interior.hy / SPOT_STEP)
+        spots = sorted(
+            ((i * SPOT_STEP, j * SPOT_STEP) for i in range(-n_x, n_x + 1) for j in range(-n_y, n_y + 1)),
+            key=lambda p: (-round(math.hypot(*p), 3), p[1], p[0]),
+        )
+        for o in objs:
+            hx, hy, _ = self.spec(o).half
+            placed = False
+            for half in ((hx, hy), (hy, hx)):
+                for dx, dy in spots:
+                    if not fits_interior(dx, dy, half, interior):
+                        continue
+                    r = rect_at(cx + dx, cy + dy, (half[0] + 0.003, half[1] + 0.003))
+                    if not any(rects_overlap(r, t) for t in taken):
+                        taken.append(r)
+                        placed = True
+                        break
+                if placed:
+                    break
+            if not placed:
+                return False
+        return True
 
     def _obstacles(self, exclude: set[str]) -> list[tuple[Rect, float]]:
         """Collision parts of everything but ``exclude``, and the table top."""
@@ -1058,7 +1144,12 @@ class Robot:
         is beside it (into a container: over its rim, :meth:`_drop_lift`)."""
         assert self.held is not None
         held = self.held.obj
-        goal_obj = transform(self.held.rotation, target.position)
+        into = target.rel is Relation.INTO
+        rotation = self.held.rotation
+        if into:
+            turn = self._square_turn(target.obj)
+            rotation = axis_angle_matrix((0.0, 0.0, 1.0), turn) @ rotation
+        goal_obj = transform(rotation, target.position)
         tool: Mat = goal_obj @ np.linalg.inv(self.held.tool_to_obj)
         axis = tool[:3, 1]
         along_y = abs(axis[1]) >= abs(axis[0])
@@ -1066,7 +1157,6 @@ class Robot:
         # the fingers as they are (an object is rarely held dead centre), around the tool point
         fingers = max(self.fingers())
         sides = finger_sides(tool[:2, 3], (fingers, fingers), along_y, obstacles)
-        into = target.rel is Relation.INTO
         load_clear = into or self._load_clear(target, obstacles)
         lift = self._drop_lift(target, obstacles) if into else 0.0
         max_lift = lift + (RELEASE_LIFT_CONTAINER if into else RELEASE_LIFT_TABLE)
@@ -1081,6 +1171,16 @@ class Robot:
                     return out, opening, lift if load_clear else math.inf
             lift += 0.002
         return tool, RELEASE_OPEN, math.inf
+
+    def _square_turn(self, container: str) -> float:
+        """The turn (rad, about the vertical) that squares the held object with a box-shaped
+        container's walls (the nearest quarter turn); 0 for a bowl or with nothing held."""
+        interior = self.spec(container).interior
+        if self.held is None or interior is None or interior.round:
+            return 0.0
+        rel = yaw_of(self.held.rotation) - yaw_of(self.object_pose(container)[:3, :3])
+        quarter = math.pi / 2
+        return float(round(rel / quarter) * quarter - rel)
 
     def _load_clear(self, target: Target, obstacles: Sequence[tuple[Rect, float]]) -> bool:
         """Does the held object's footprint at a table ``target`` keep clear of everything
