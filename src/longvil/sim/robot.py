@@ -437,9 +437,7 @@ class Robot:
         self.link_names[-1] = "panda_link0"
         self.names = {b: n for n, b in scene.bodies.items()}
         #: containers and the drawer: walls a reaching hand may graze (:data:`FIXTURE_FORCE`)
-        self._fixtures = {
-            b for n, b in scene.bodies.items() if scene.specs[n].interior is not None
-        }
+        self._fixtures = {b for n, b in scene.bodies.items() if scene.specs[n].interior is not None}
         self.names[scene.table] = "table"
         if scene.floor is not None:
             self.names[scene.floor] = "floor"
@@ -1012,7 +1010,11 @@ class Robot:
         taken = list(taken)
         n_x, n_y = int(interior.hx / SPOT_STEP), int(interior.hy / SPOT_STEP)
         spots = sorted(
-            ((i * SPOT_STEP, j * SPOT_STEP) for i in range(-n_x, n_x + 1) for j in range(-n_y, n_y + 1)),
+            (
+                (i * SPOT_STEP, j * SPOT_STEP)
+                for i in range(-n_x, n_x + 1)
+                for j in range(-n_y, n_y + 1)
+            ),
             key=lambda p: (-round(math.hypot(*p), 3), p[1], p[0]),
         )
         for o in objs:
