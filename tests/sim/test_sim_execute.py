@@ -138,3 +138,52 @@ def test_read_program_takes_result_json_or_a_program_file(tmp_path: Path) -> Non
     bad.write_text("{", encoding="utf-8")
     with pytest.raises(DatasetError, match="not valid JSON"):
         read_program(bad)
+
+
+def test_into_a_box_the_load_is_squared_and_let_go_of_over_the_rim(tmp_path: Path) -> None:
+    """Into a container the fingers never reach in: the held object is turned square to the
+    walls, let go of with its bottom over the rim, and drops in."""
+    from longvil.domain import Relation
+    from longvil.sim.readback import body_box
+    from longvil.sim.robot import DROP_OVER_RIM, FINGER_TIP_BELOW_TCP, Robot, yaw_of
+
+    task = load_task(
+        write_task(
+            tmp_path,
+            {
+                **BLOCKS,
+                "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
+                "positions": {
+                    **BLOCKS["positions"],
+                    "blue box": {"x": 0.25, "y": -0.6, "z": 0.035},
+                },
+            },
+        )
+    )
+    client = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(client, task)
+        cuboid = scene.bodies["green cuboid"]
+        pos, _ = pb.getBasePositionAndOrientation(cuboid, physicsClientId=client)
+        turned = pb.getQuaternionFromEuler([0.0, 0.0, 0.5])
+        pb.resetBasePositionAndOrientation(cuboid, pos, turned, physicsClientId=client)
+        robot = Robot(scene, visual=False)
+        robot.wait(60)
+        robot.moveto(robot.getpos("green cuboid"))
+        robot.pick()
+        robot.moveto(robot.getpos("blue box", Relation.INTO))
+        _, (_, _, rim) = body_box(scene, "blue box")
+        (_, _, bottom), _ = body_box(scene, "green cuboid")
+        assert bottom >= rim + DROP_OVER_RIM - 0.003
+        assert robot.tool_pose()[2, 3] - FINGER_TIP_BELOW_TCP > rim
+        robot.place()
+        robot.retreat()
+        robot.wait(120)
+        sup = robot.supports()
+        yaw = yaw_of(robot.object_pose("green cuboid")[:3, :3])
+    finally:
+        pb.disconnect(client)
+    assert sup["green cuboid"] == ("in", "blue box")
+    quarter = math.pi / 2
+    assert abs(yaw - round(yaw / quarter) * quarter) < math.radians(6)
+    assert not [t for t in robot.touches if t.other == "blue box" and t.force > 1.0]

@@ -27,7 +27,9 @@ the most of the ~1600 distinct grasp, place, hover and handle poses of 180 synth
   object is a fixed constraint created between the hand and the object (PyBullet friction grasps
   slip; the constraint is the usual stand-in for a firm grasp, and it is made only for a grasp a
   real gripper would have).  Otherwise the grasp failed.
-* ``place()`` — remove the constraint, open the fingers a little, let the object settle.
+* ``place()`` — remove the constraint, open the fingers a little, let the object settle.  Into a
+  container the fingers never reach in: the load, turned square to the walls, is let go of
+  :data:`DROP_OVER_RIM` above the rim and drops in (:meth:`Robot._drop_lift`).
 * ``open()`` / ``close()`` — grasp the drawer's handle (fingers on its two ends, the hand tilted
   away from the carcass), constrain it to the hand the same way, move the tool along the drawer's
   joint axis (+y out, −y in) by the tray's travel, let go and back off.
@@ -35,7 +37,8 @@ the most of the ~1600 distinct grasp, place, hover and handle poses of 180 synth
 **Failures are results.**  An unreachable pose, a failed grasp, a drawer that did not follow or a
 collision raise :class:`RobotFailure` (kind and reason); a collision is any contact of the arm's
 links with anything, or of the hand, fingers or held object with something other than what the
-step means to touch, pressing harder than :data:`COLLISION_FORCE`; lighter touches are logged in
+step means to touch, pressing harder than :data:`COLLISION_FORCE` (:data:`FIXTURE_FORCE` on a
+container's walls or the drawer); lighter touches are logged in
 :attr:`Robot.touches`.  Every loop is bounded by a number of physics steps.
 """
 
