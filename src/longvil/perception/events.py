@@ -164,6 +164,27 @@ def _release_at(tr: Tracking, dwells: list[int], lift: int, dst: Rest) -> int:
     return place
 
 
+#: a stop over a container counts when it is this far (seconds) from the pick-up and the put-down
+CONTAINER_STOP_GAP_S = 0.6
+
+
+def _container_stop(
+    tr: Tracking, dwells: list[int], lift: int, place: int, obj: str
+) -> tuple[int, str] | None:
+    """A hand dwell over a container well inside a move, where the object was never seen: the
+    object went into the container and was taken out again (seen as one move otherwise)."""
+    gap = CONTAINER_STOP_GAP_S * tr.fps
+    for i in dwells:
+        f = tr.frames[i]
+        if not (lift + gap < f < place - gap):
+            continue
+        x, y = tr.hand_tip[i]
+        box = _container_at(tr, float(x), float(y), f)
+        if box is not None and box != obj:
+            return f, box
+    return None
+
+
 def _release_point(
     tr: Tracking, dwells: list[int], after: int, before: int, src: Rest | None
 ) -> tuple[int, tuple[float, float]] | None:
@@ -197,6 +218,18 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             lift = dep.frame if dep is not None else (a.end if a.end is not None else b.start)
             grasp = dep.touched if dep is not None and dep.touched is not None else lift
             place = _release_at(tr, dwells, lift, b)
+            stop = _container_stop(tr, dwells, lift, place, name)
+            if stop is not None:
+                # it was put into a container (whose walls or colour hid it) and taken out again
+                f, box = stop
+                first = Move(name, min(grasp, lift), lift, f, f, a, None, hidden_in=box)
+                first.notes.append(
+                    f"on its way the hand stopped over the {box} at frame {f}, and it was not "
+                    f"seen until it came out again: put into the {box} and taken out"
+                )
+                events.append(first)
+                events.append(Move(name, f + 1, f + 1, place, b.confirmed, None, b))
+                continue
             events.append(Move(name, min(grasp, lift), lift, place, b.confirmed, a, b))
         if t.state == "missing" and t.departed is not None:
             dep = t.departed
