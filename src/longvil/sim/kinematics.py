@@ -70,6 +70,22 @@ def rotation_error(current: Mat, target: Mat) -> Vec:
     return res
 
 
+def tilted_target(current: Mat, target: Mat, free_tilt: float) -> Mat:
+    """``target`` tilted towards ``current`` by as much of the angle between their z axes (the
+    tool's approach axis) as ``free_tilt`` allows: the orientation an IK with a free tilt of
+    the approach axis aims at.  The turn about the approach axis stays that of ``target``."""
+    if free_tilt <= 0.0:
+        return target
+    zc, zt = current[:, 2], target[:, 2]
+    axis = np.cross(zt, zc)
+    s = float(np.linalg.norm(axis))
+    if s < 1e-9:
+        return target
+    angle = math.atan2(s, float(zt @ zc))
+    out: Mat = axis_angle_matrix(axis / s, min(angle, free_tilt)) @ target
+    return out
+
+
 @dataclass(frozen=True)
 class Joint:
     name: str
@@ -151,6 +167,7 @@ class Chain:
         iterations: int,
         pos_tol: float,
         rot_tol: float,
+        free_tilt: float = 0.0,
     ) -> IKResult:
         q = self.clamp(q0.copy())
         best = IKResult(q, math.inf, math.inf)
@@ -160,7 +177,7 @@ class Chain:
         for _ in range(iterations):
             tool, jac = self.jacobian(q)
             e_pos = pos - tool[:3, 3]
-            e_rot = rotation_error(tool[:3, :3], rot)
+            e_rot = rotation_error(tool[:3, :3], tilted_target(tool[:3, :3], rot, free_tilt))
             ep, er = float(np.linalg.norm(e_pos)), float(np.linalg.norm(e_rot))
             if ep + w_rot * er < best.position_error + w_rot * best.rotation_error:
                 best = IKResult(q.copy(), ep, er)
@@ -190,9 +207,13 @@ class Chain:
         pos_tol: float = 0.002,
         rot_tol: float = 0.02,
         iterations: int = 120,
+        free_tilt: float = 0.0,
     ) -> IKResult:
         """Joint angles that put the tool at ``position`` with orientation ``rotation``.
 
+        ``free_tilt`` (radians) lets the tool's approach axis (its z) lean up to that far from
+        ``rotation``'s at no cost (the turn about it is still held); the rotation error is then
+        measured from the nearest orientation inside that cone (:func:`tilted_target`).
         Seeds are tried in order; the first solution within tolerance wins (so a seed near the
         current posture gives a nearby, continuous answer), else the closest miss is returned —
         check :meth:`IKResult.within`.
@@ -209,6 +230,7 @@ class Chain:
                 iterations,
                 pos_tol,
                 rot_tol,
+                free_tilt,
             )
             if res.within(pos_tol, rot_tol):
                 return res

@@ -1,13 +1,18 @@
 """A Franka Emika Panda that runs the robot language on the PyBullet scene of a task.
 
 **Where the arm stands.**  The Panda (``pybullet_data``'s ``franka_panda/panda.urdf``) is bolted to
-the table's far edge, where the demonstrator stands: base at :data:`BASE_POSITION` = (0, −0.95, 0)
-(the table's far edge is y = −0.97), facing the camera (+y).  A fixed arm cannot reach a
+the table's far edge, where the demonstrator stands: base at :data:`BASE_POSITION` =
+(0, −0.95, 0.10), 10 cm above the table top (the table's far edge is y = −0.97), facing the
+camera (+y).  A fixed arm cannot reach a
 0.86 m × 0.64 m table top with a vertical gripper from outside it — the near row needs the base at
 least ~0.2 m away, the front corners at most ~0.82 m — and y = −0.95 is the base line that reached
 the most of the ~1600 distinct grasp, place, hover and handle poses of 180 synthetic tasks
 (11 misses, all at the two front corners or hovering right in front of the base; see
-``benchmarks/execute_gt.py``).  Such poses are reported as unreachable, never faked.
+``benchmarks/execute_gt.py``).  Moving the base trades near misses for far ones
+(``benchmarks/execute_reach.py``: of 294 upright poses over the workspace, 56 missed at
+(−0.95, 0.10), 58 at height 0, 68 at height 0.20, 77 at (−1.0, 0.05)), so the base stays; where
+an upright path misses, the hand may lean up to :data:`TRANSIT_TILT` in transit (see
+:meth:`Robot.move_tool`).  Poses still out of reach are reported as unreachable, never faked.
 
 **The six functions** (:class:`Robot`):
 
@@ -124,6 +129,12 @@ MAX_HOVER = 0.40  # m: tool height cap
 #: cannot follow the line itself (up and down near objects; across, above everything)
 DEVIATION_VERTICAL = 0.008
 DEVIATION_ACROSS = 0.03
+#: where neither will do (hovering close in front of the base, or far out): how far (rad) the
+#: hand may lean from upright on its way up, across and at the top of a descent; the end of a
+#: descent (a grasp or a release) is always upright.  Tried only where the upright paths fail.
+TRANSIT_TILT = 0.26
+#: a turn of the hand (rad) along a path beyond which the other way round is tried as well
+LONG_TURN = 0.5
 
 # -- grasping and placing ---------------------------------------------------------------------
 
@@ -319,6 +330,11 @@ def down_rotation(finger_axis: Floats, tilt: float = 0.0) -> Mat:
     return rot
 
 
+def _lean(rot: Mat) -> float:
+    """Angle (rad) between the tool's approach axis and straight down."""
+    return math.acos(max(-1.0, min(1.0, -float(rot[2, 2]))))
+
+
 def yaw_of(rot: Mat) -> float:
     return math.atan2(float(rot[1, 0]), float(rot[0, 0]))
 
@@ -374,12 +390,15 @@ def min_jerk(tau: float) -> tuple[float, float]:
     return s, ds
 
 
-def _slerp(a: Mat, b: Mat, t: float) -> Mat:
+def _slerp(a: Mat, b: Mat, t: float, long_way: bool = False) -> Mat:
+    """``a`` turned a fraction ``t`` of the way to ``b`` (``long_way``: the other way round the
+    same axis, a full turn less)."""
     vec = rotation_error(a, b)
     ang = float(np.linalg.norm(vec))
     if ang < 1e-9:
         return a
-    out: Mat = axis_angle_matrix(vec / ang, ang * t) @ a
+    turn = ang - 2.0 * math.pi if long_way else ang
+    out: Mat = axis_angle_matrix(vec / ang, turn * t) @ a
     return out
 
 
@@ -392,6 +411,8 @@ class Motion:
 
     steps: int = 0
     ik_solves: int = 0
+    #: tool paths run leaning from upright or turning the long way (:meth:`Robot._line_fallback`)
+    fallback_paths: int = 0
 
     @property
     def seconds(self) -> float:
@@ -659,12 +680,15 @@ class Robot:
         rotation: Mat,
         seed: NDArray[np.float64],
         thorough: bool = False,
+        free_tilt: float = 0.0,
     ) -> IKResult:
         """IK for the tool from ``seed`` (the nearest posture); ``thorough`` also tries a few
-        standard postures when that fails."""
+        standard postures when that fails; ``free_tilt`` lets the approach axis lean that far."""
         self.motion.ik_solves += 1
         tol_p, tol_r = IK_POSITION_TOLERANCE * 0.5, IK_ROTATION_TOLERANCE * 0.5
-        res = self.chain.solve(position, rotation, [list(seed)], HOME_Q, tol_p, tol_r, 60)
+        res = self.chain.solve(
+            position, rotation, [list(seed)], HOME_Q, tol_p, tol_r, 60, free_tilt
+        )
         if res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE) or not thorough:
             return res
         self.motion.ik_solves += 1
@@ -674,20 +698,30 @@ class Robot:
         return more if more.position_error < res.position_error else res
 
     def _line(
-        self, start: Mat, goal: Mat, q_start: NDArray[np.float64], what: str
+        self,
+        start: Mat,
+        goal: Mat,
+        q_start: NDArray[np.float64],
+        what: str,
+        tilt: tuple[float, float] = (0.0, 0.0),
+        long_way: bool = False,
     ) -> list[NDArray[np.float64]]:
-        """Joint waypoints along the straight tool path ``start`` → ``goal`` (orientation slerped)."""
+        """Joint waypoints along the straight tool path ``start`` → ``goal`` (orientation slerped,
+        or turned the ``long_way`` round); ``tilt`` is how far the approach axis may lean from
+        it at the start and at the end (interpolated in between)."""
         p0, p1 = start[:3, 3], goal[:3, 3]
         length = float(np.linalg.norm(p1 - p0))
         turn = float(np.linalg.norm(rotation_error(start[:3, :3], goal[:3, :3])))
+        if long_way:
+            turn = 2.0 * math.pi - turn
         n = max(1, math.ceil(max(length / WAYPOINT_SPACING, turn / 0.05)))
         qs = [q_start]
         q = q_start
         for i in range(1, n + 1):
             t = i / n
             pos = p0 + (p1 - p0) * t
-            rot = _slerp(start[:3, :3], goal[:3, :3], t)
-            res = self.solve(pos, rot, q)
+            rot = _slerp(start[:3, :3], goal[:3, :3], t, long_way)
+            res = self.solve(pos, rot, q, free_tilt=tilt[0] + (tilt[1] - tilt[0]) * t)
             if not res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE):
                 raise RobotFailure(
                     "unreachable",
@@ -753,18 +787,64 @@ class Robot:
                 return None
         return qs
 
-    def move_tool(self, goal: Mat, speed: float, what: str, deviation: float = 0.0) -> None:
+    def _line_fallback(
+        self,
+        start: Mat,
+        goal: Mat,
+        q0: NDArray[np.float64],
+        what: str,
+        tilt: tuple[float, float],
+    ) -> list[NDArray[np.float64]] | None:
+        """The straight tool path with the hand leaning up to ``tilt`` from upright, then (for
+        a turn of the hand of more than :data:`LONG_TURN`) turning the other way round, which
+        the wrist's last joint may have room for; ``None`` if neither works.  Logged."""
+        turn = float(np.linalg.norm(rotation_error(start[:3, :3], goal[:3, :3])))
+        tries = [(tilt, False)]
+        if turn > LONG_TURN:
+            tries += [((0.0, 0.0), True), (tilt, True)]
+        for lean_max, long_way in tries:
+            try:
+                qs = self._line(start, goal, q0, what, lean_max, long_way)
+            except RobotFailure:
+                continue
+            self.motion.fallback_paths += 1
+            lean = max(_lean(self.chain.forward(q)[:3, :3]) for q in qs)
+            how = []
+            if long_way:
+                how.append(
+                    f"the hand turned {math.degrees(2 * math.pi - turn):.0f}° the long way round"
+                )
+            if lean > IK_ROTATION_TOLERANCE:
+                how.append(f"the hand leant up to {math.degrees(lean):.0f}° from upright")
+            self.warnings.append(
+                f"{what}: {' and '.join(how) or 'a fallback path'} to stay in reach"
+            )
+            return qs
+        return None
+
+    def move_tool(
+        self,
+        goal: Mat,
+        speed: float,
+        what: str,
+        deviation: float = 0.0,
+        tilt: tuple[float, float] | None = None,
+    ) -> None:
         """Move the tool along a straight line to ``goal``; where the arm cannot follow the
-        line, a joint-space move whose tool path stays within ``deviation`` of it will do."""
+        line, a joint-space move whose tool path stays within ``deviation`` of it will do, and
+        failing that, given ``tilt``, the same line with the hand leaning that far (at the
+        start, at the end) from upright (:data:`TRANSIT_TILT`)."""
         self._step_label = what
         start = self.tool_pose()
         q0 = self.q()
         try:
             qs = self._line(start, goal, q0, what)
-        except RobotFailure:
+        except RobotFailure as exc:
             alt = self._joint_line(start, goal, q0, deviation) if deviation > 0 else None
+            if alt is None and tilt is not None:
+                alt = self._line_fallback(start, goal, q0, what, tilt)
             if alt is None:
-                raise
+                raise exc from None
             qs = alt
         self.run_path(qs, speed, float(np.linalg.norm(goal[:3, 3] - start[:3, 3])))
 
@@ -1388,16 +1468,23 @@ class Robot:
         self._allowed = set(self._released)
         try:
             if hover - p0[2] > 1e-3:
-                self.move_tool(up, SPEED_APPROACH, f"{label} (up)", DEVIATION_VERTICAL)
+                self.move_tool(
+                    up, SPEED_APPROACH, f"{label} (up)", DEVIATION_VERTICAL, (0.0, TRANSIT_TILT)
+                )
             self._allowed = set()
             self._released = set()
             if opening > 0:
                 self._finger_target = [opening, opening]
-            self.move_tool(across, SPEED_TRAVEL, f"{label} (across)", DEVIATION_ACROSS)
+            self.move_tool(
+                across, SPEED_TRAVEL, f"{label} (across)", DEVIATION_ACROSS,
+                (TRANSIT_TILT, TRANSIT_TILT),
+            )  # fmt: skip
             if opening > 0:
                 self._wait_fingers(opening)
             self._allowed = allow_down
-            self.move_tool(goal, SPEED_APPROACH, f"{label} (down)", DEVIATION_VERTICAL)
+            self.move_tool(
+                goal, SPEED_APPROACH, f"{label} (down)", DEVIATION_VERTICAL, (TRANSIT_TILT, 0.0)
+            )
         finally:
             self._allowed = set()
 
