@@ -7,6 +7,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Machines here are shared and noisy: property tests check properties, not generation speed.
+settings.register_profile("longvil", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("longvil")
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = REPO / "tests" / "fixtures"
