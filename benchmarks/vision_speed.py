@@ -39,7 +39,7 @@ def _time_one(video: Path, objects: list[str], out: Path) -> tuple[float, float,
     from longvil.config import PipelineConfig
     from longvil.perception import backend
 
-    backend.ANALYSES._items.clear()
+    backend.ANALYSES.clear()
     pipe = Pipeline(PipelineConfig(backend="vision", cache=False), progress=False)
     t0 = time.perf_counter()
     res = imitate(video, objects, out, pipeline=pipe)

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from longvil.agent.parse import Label, ParsedStep
-from longvil.agent.registry import REGISTRY, BackendContext
+from longvil.agent.registry import REGISTRY
 from longvil.agent.roles import (
     Evidence,
     PlanCorrection,
@@ -73,6 +73,10 @@ class _AnalysisCache:
             st = p.stat()
             return (str(p.resolve()), st.st_size, st.st_mtime_ns)
         return id(scene.frames)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
 
     def get(self, scene: Scene) -> SceneAnalysis:
         key = self._key(scene)
@@ -419,7 +423,6 @@ _register()
 
 __all__ = [
     "ANALYSES",
-    "BackendContext",
     "VisionCorrectPlan",
     "VisionGetPlan",
     "VisionSpatialVerify",

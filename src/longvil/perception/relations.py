@@ -69,6 +69,19 @@ class Candidate:
     dy_m: float
     axis_margin: float  # (|major| − |minor|) / |offset|: 1 = exactly on an axis
 
+    @staticmethod
+    def between(name: str, po: tuple[float, float], pr: tuple[float, float]) -> Candidate:
+        """The relation of a point ``po`` to reference ``name`` at ``pr`` (table metres): the
+        dominant axis of the offset, and how dominant it is."""
+        dx, dy = po[0] - pr[0], po[1] - pr[1]
+        d = math.hypot(dx, dy)
+        if abs(dx) >= abs(dy):
+            rel = Relation.RIGHT if dx > 0 else Relation.LEFT
+        else:
+            rel = Relation.FRONT if dy > 0 else Relation.BEHIND
+        axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
+        return Candidate(name, rel, d, dx, dy, axis)
+
     def describe(self) -> dict[str, Any]:
         return {
             "reference": self.name,
@@ -239,15 +252,7 @@ def horizontal_candidates(
         rb = _blob_at(tr, name, frame)
         if rb is None:
             continue
-        pr = table_position(tr, name, rb)
-        dx, dy = po[0] - pr[0], po[1] - pr[1]
-        d = math.hypot(dx, dy)
-        if abs(dx) >= abs(dy):
-            rel = Relation.RIGHT if dx > 0 else Relation.LEFT
-        else:
-            rel = Relation.FRONT if dy > 0 else Relation.BEHIND
-        axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
-        out.append(Candidate(name, rel, d, dx, dy, axis))
+        out.append(Candidate.between(name, po, table_position(tr, name, rb)))
     out.sort(key=lambda c: c.distance_m)
     return out
 
@@ -300,17 +305,9 @@ def relation_to(tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: 
     if rb is None:
         details["problem"] = f"the {ref} is not seen at rest"
         return Judgement(obj, frame, None, ref, 0.0, "none", [], details)
-    pr = table_position(tr, ref, rb)
-    po = table_position(tr, obj, b)
-    dx, dy = po[0] - pr[0], po[1] - pr[1]
-    d = math.hypot(dx, dy)
-    if abs(dx) >= abs(dy):
-        rel = Relation.RIGHT if dx > 0 else Relation.LEFT
-    else:
-        rel = Relation.FRONT if dy > 0 else Relation.BEHIND
-    axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
-    cand = Candidate(ref, rel, d, dx, dy, axis)
+    cand = Candidate.between(ref, table_position(tr, obj, b), table_position(tr, ref, rb))
     if _stands_on(tr, cand) and not world.has_on_top(ref):
-        margin = (TOP_NEAR - d) / TOP_NEAR
+        margin = (TOP_NEAR - cand.distance_m) / TOP_NEAR
         return Judgement(obj, frame, Relation.TOP, ref, margin, "top-near", [cand], details)
-    return Judgement(obj, frame, rel, ref, min(1.0, axis / 0.5), "horizontal", [cand], details)
+    margin = min(1.0, cand.axis_margin / 0.5)
+    return Judgement(obj, frame, cand.relation, ref, margin, "horizontal", [cand], details)

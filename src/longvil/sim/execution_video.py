@@ -13,9 +13,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from longvil.errors import VideoError
 from longvil.sim._pybullet import pb
-from longvil.sim.render import CLEAN_LIGHT, Camera
+from longvil.sim.render import CLEAN_LIGHT, Camera, h264_writer
 
 if TYPE_CHECKING:
     from longvil.sim.robot import Robot
@@ -27,20 +26,15 @@ EXECUTION_CAMERA: tuple[tuple[float, float, float], tuple[float, float, float], 
     46.0,
 )
 COMMENT = "longvil execute: a simulated Franka Emika Panda running a robot program"
-_X264 = ["-crf", "28", "-preset", "veryfast", "-movflags", "+faststart"]
 
 
 class ExecutionVideo:
     """A physics-step hook that renders and encodes frames as the run goes."""
 
     def __init__(self, path: Path, client: int, size: tuple[int, int], fps: float) -> None:
-        import imageio_ffmpeg
-
         from longvil.sim.robot import TIME_STEP
 
         w, h = size
-        if w % 2 or h % 2 or w <= 0 or h <= 0:
-            raise VideoError(f"H.264 needs an even frame size, not {w}x{h}")
         self.path = path
         self.client = client
         self.size = size
@@ -54,19 +48,7 @@ class ExecutionVideo:
         self.frames = 0
         path.parent.mkdir(parents=True, exist_ok=True)
         self._tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-        self._writer: Any = imageio_ffmpeg.write_frames(
-            str(self._tmp),
-            (w, h),
-            fps=fps,
-            codec="libx264",
-            pix_fmt_out="yuv420p",
-            quality=None,
-            bitrate=None,
-            macro_block_size=2,
-            output_params=[*_X264, "-metadata", f"comment={COMMENT}"],
-            ffmpeg_log_level="error",
-        )
-        self._writer.send(None)
+        self._writer: Any = h264_writer(self._tmp, size, fps, COMMENT, crf=28)
         self._closed = False
 
     def render(self) -> np.ndarray[Any, np.dtype[np.uint8]]:

@@ -23,7 +23,7 @@ import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -472,7 +472,29 @@ class FrameRenderer:
 SYNTH_COMMENT = "longvil synth: rendered hand-and-forearm proxy"
 
 
-_X264 = ["-crf", "20", "-preset", "veryfast", "-movflags", "+faststart"]
+def h264_writer(tmp: Path, size: tuple[int, int], fps: float, comment: str, crf: int = 20) -> Any:
+    """An ``imageio_ffmpeg`` H.264 (yuv420p, fast start) MP4 writer into ``tmp``, primed: send it
+    RGB frames, then close it.  Raises :class:`VideoError` for an odd or empty frame size."""
+    import imageio_ffmpeg
+
+    w, h = size
+    if w % 2 or h % 2 or w <= 0 or h <= 0:
+        raise VideoError(f"H.264 needs an even frame size, not {w}x{h}")
+    x264 = ["-crf", str(crf), "-preset", "veryfast", "-movflags", "+faststart"]
+    writer = imageio_ffmpeg.write_frames(
+        str(tmp),
+        (w, h),
+        fps=fps,
+        codec="libx264",
+        pix_fmt_out="yuv420p",
+        quality=None,
+        bitrate=None,
+        macro_block_size=2,
+        output_params=[*x264, "-metadata", f"comment={comment}"],
+        ffmpeg_log_level="error",
+    )
+    writer.send(None)
+    return writer
 
 
 def write_mp4(
@@ -483,27 +505,10 @@ def write_mp4(
     comment: str = SYNTH_COMMENT,
 ) -> int:
     """Encode RGB frames as H.264 (yuv420p) MP4; returns the number of frames written."""
-    import imageio_ffmpeg
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    w, h = size
-    if w % 2 or h % 2:
-        raise VideoError(f"H.264 needs an even frame size, not {w}x{h}")
-    writer = imageio_ffmpeg.write_frames(
-        str(tmp),
-        (w, h),
-        fps=fps,
-        codec="libx264",
-        pix_fmt_out="yuv420p",
-        quality=None,
-        bitrate=None,
-        macro_block_size=2,
-        output_params=[*_X264, "-metadata", f"comment={comment}"],
-        ffmpeg_log_level="error",
-    )
-    writer.send(None)
+    writer = h264_writer(tmp, size, fps, comment)
     n = 0
     try:
         for frame in frames:
