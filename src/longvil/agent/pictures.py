@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from longvil.agent.frames import FrameSource
 
@@ -18,17 +19,28 @@ def keyframe_sheet(
 ) -> bytes:
     """A PNG grid of ``keyframes``, each labelled with its frame number (``+`` marks a frame that
     keyframe completion added)."""
+    extra = set(added)
+    items = [
+        (f"Frame {k}" + (" +" if k in extra else ""), np.asarray(frames.read(int(k)), np.uint8))
+        for k in keyframes
+    ]
+    return tile_sheet(items, columns, thumb_width)
+
+
+def tile_sheet(
+    items: Sequence[tuple[str, npt.NDArray[np.uint8]]], columns: int = 4, thumb_width: int = 360
+) -> bytes:
+    """A PNG grid of labelled RGB images (in order, ``columns`` per row)."""
     import cv2
 
     tiles = []
-    extra = set(added)
-    for k in keyframes:
-        rgb = np.asarray(frames.read(int(k)), dtype=np.uint8)
+    for label, rgb in items:
         h, w = rgb.shape[:2]
         tile = cv2.resize(
-            rgb, (thumb_width, max(1, round(h * thumb_width / w))), interpolation=cv2.INTER_AREA
+            np.ascontiguousarray(rgb),
+            (thumb_width, max(1, round(h * thumb_width / max(w, 1)))),
+            interpolation=cv2.INTER_AREA,
         )
-        label = f"Frame {k}" + (" +" if k in extra else "")
         for color, thick in (((0, 0, 0), 4), ((255, 255, 255), 1)):
             cv2.putText(
                 tile, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, color, thick, cv2.LINE_AA
@@ -45,5 +57,5 @@ def keyframe_sheet(
     sheet = np.concatenate(rows, axis=0)
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(sheet[:, :, ::-1]))
     if not ok:  # pragma: no cover
-        raise RuntimeError("could not encode the keyframe sheet")
+        raise RuntimeError("could not encode the sheet")
     return bytes(buf.tobytes())

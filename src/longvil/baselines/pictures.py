@@ -1,42 +1,8 @@
-"""Pictures a baseline run leaves beside its JSON: the frames the model was shown, as one sheet."""
+"""Pictures a baseline run leaves beside its JSON: the frames the model was shown, as one sheet
+(:func:`longvil.agent.pictures.tile_sheet`, shared with the pipeline's keyframe sheet)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from longvil.agent.pictures import tile_sheet
 
-import numpy as np
-import numpy.typing as npt
-
-
-def tile_sheet(
-    items: Sequence[tuple[str, npt.NDArray[np.uint8]]], columns: int = 4, thumb_width: int = 360
-) -> bytes:
-    """A PNG grid of labelled RGB images (in order, ``columns`` per row)."""
-    import cv2
-
-    tiles = []
-    for label, rgb in items:
-        h, w = rgb.shape[:2]
-        tile = cv2.resize(
-            np.ascontiguousarray(rgb),
-            (thumb_width, max(1, round(h * thumb_width / max(w, 1)))),
-            interpolation=cv2.INTER_AREA,
-        )
-        for color, thick in (((0, 0, 0), 4), ((255, 255, 255), 1)):
-            cv2.putText(
-                tile, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, color, thick, cv2.LINE_AA
-            )
-        tiles.append(tile)
-    if not tiles:
-        tiles = [np.full((180, thumb_width, 3), 255, np.uint8)]
-    th = max(t.shape[0] for t in tiles)
-    tiles = [np.pad(t, ((0, th - t.shape[0]), (0, 0), (0, 0)), constant_values=255) for t in tiles]
-    cols = max(1, min(columns, len(tiles)))
-    while len(tiles) % cols:
-        tiles.append(np.full_like(tiles[0], 255))
-    rows = [np.concatenate(tiles[i : i + cols], axis=1) for i in range(0, len(tiles), cols)]
-    sheet = np.concatenate(rows, axis=0)
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(sheet[:, :, ::-1]))
-    if not ok:  # pragma: no cover
-        raise RuntimeError("could not encode the sheet")
-    return bytes(buf.tobytes())
+__all__ = ["tile_sheet"]
