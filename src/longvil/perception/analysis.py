@@ -131,8 +131,11 @@ def _with_progress(
             last = i
 
 
-def plan_events(tr: Tracking, events: list[Event]) -> list[PlannedEvent]:
-    """Judge each event's placement against the state the earlier ones left."""
+def plan_events(
+    tr: Tracking, events: list[Event], notes: list[str] | None = None
+) -> list[PlannedEvent]:
+    """Judge each event's placement against the state the earlier ones left (what is ignored,
+    and why, goes to ``notes``)."""
     world = World.start(list(tr.objects))
     out: list[PlannedEvent] = []
     for e in events:
@@ -141,6 +144,15 @@ def plan_events(tr: Tracking, events: list[Event]) -> list[PlannedEvent]:
             action = Action.open() if e.op == "open" else Action.close()
             drawer = PlanStep.single(action, [e.start, e.end], f"the drawer's tray {e.op}s")
             out.append(PlannedEvent(e, None, drawer, (), before))
+            continue
+        if e.src is not None and world.has_on_top(e.obj):
+            # nothing is picked up from under another object: what "moved" was its visible
+            # part as the one put on it covered it
+            if notes is not None:
+                notes.append(
+                    f"frames {e.grasp}-{e.place}: the {e.obj} seemed to move with something on "
+                    "top of it: covered, not moved (ignored)"
+                )
             continue
         world.supports[e.obj] = ("held", None)
         judgement: Judgement | None = None
@@ -161,12 +173,14 @@ def plan_events(tr: Tracking, events: list[Event]) -> list[PlannedEvent]:
             else:
                 problems = (f"the {e.obj} came to rest where no reference object is in view",)
         elif e.hidden_in is not None:
+            hidden = Relation(e.hidden_relation)
             step = PlanStep.pick_place(
                 e.obj,
                 e.hidden_in,
-                Relation.INTO,
+                hidden,
                 frames,
-                f"the {e.obj} vanished where the hand let go of it, over the {e.hidden_in}",
+                f"the {e.obj} vanished where the hand let go of it, "
+                f"{'over' if hidden is Relation.INTO else 'behind'} the {e.hidden_in}",
             )
         else:
             problems = (f"the {e.obj} was picked up and never seen at rest again",)
@@ -196,5 +210,6 @@ def analyse(
     show = sys.stderr.isatty() if progress is None else progress
     it = _with_progress(_frames_of(video, frames, stride), count, show)
     tr = track(it, list(objects), fps, count, stride, scale)
-    planned = plan_events(tr, manipulation_events(tr))
-    return SceneAnalysis(tr, planned, time.perf_counter() - t0, list(tr.notes))
+    notes = list(tr.notes)
+    planned = plan_events(tr, manipulation_events(tr), notes)
+    return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes)

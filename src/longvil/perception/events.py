@@ -30,7 +30,8 @@ class Move:
     settle: int  # frame the hand had left it there
     src: Rest | None
     dst: Rest | None  # None: never seen again at rest (see ``hidden_in``)
-    hidden_in: str | None = None  # container it vanished into, judged from the hand
+    hidden_in: str | None = None  # container it vanished into (or behind), judged from the hand
+    hidden_relation: Literal["into", "behind"] = "into"
     release_xy: tuple[float, float] | None = None  # where the hand let go (analysed pixels)
     notes: list[str] = field(default_factory=list)
 
@@ -64,7 +65,8 @@ class Move:
             out["to_px"] = [round(self.dst.blob.cx, 1), round(self.dst.blob.cy, 1)]
             out["displacement_px"] = round(self.displacement_px, 1)
         if self.hidden_in is not None:
-            out["vanished_into"] = self.hidden_in
+            key = "vanished_into" if self.hidden_relation == "into" else "vanished_behind"
+            out[key] = self.hidden_in
         if self.notes:
             out["notes"] = list(self.notes)
         return out
@@ -144,6 +146,29 @@ def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
             if d < best_d:
                 best, best_d = name, d
     return best
+
+
+#: A box hides what stands just behind it (its far wall is taller than most objects): where the
+#: hand let go of an object that was never seen again, a release no lower in the picture than
+#: this fraction of the box's silhouette below its top edge was behind the box, not over its
+#: inside (over the inside the hand reaches lower; what lies inside is seen from above).
+BEHIND_BOX_TIP = 0.1
+
+
+def _hiding_place(
+    tr: Tracking, x: float, y: float, frame: int
+) -> tuple[str, Literal["into", "behind"]] | None:
+    """Where an object the hand let go of at pixel (x, y) hid: in a container, or behind a
+    box's far wall."""
+    name = _container_at(tr, x, y, frame)
+    if name is None:
+        return None
+    a = tr.appearances[name]
+    if a.kind.value != "drawer" and not a.shape.round:
+        b = tr.tracks[name].rests[0].blob
+        if (y - b.y0) / max(1.0, float(b.height)) < BEHIND_BOX_TIP:
+            return name, "behind"
+    return name, "into"
 
 
 def _release_at(tr: Tracking, dwells: list[int], lift: int, dst: Rest) -> int:
@@ -244,7 +269,9 @@ def manipulation_events(tr: Tracking) -> list[Event]:
                 f, xy = rel
                 mv.place = mv.settle = f
                 mv.release_xy = xy
-                mv.hidden_in = _container_at(tr, xy[0], xy[1], f)
+                hide = _hiding_place(tr, xy[0], xy[1], f)
+                if hide is not None:
+                    mv.hidden_in, mv.hidden_relation = hide
                 mv.notes.append(
                     "never seen again at rest; the hand let go of it at "
                     f"({xy[0]:.0f}, {xy[1]:.0f}) in frame {f}"

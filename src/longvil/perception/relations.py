@@ -139,7 +139,7 @@ def _blob_at(tr: Tracking, name: str, frame: int) -> Blob | None:
 
 #: How far (m, on the table plane) from a container's centre a contained object can be seen: the
 #: bowl's floor is 11 cm across, the box's inside 12.6 cm square; a relational place is 10 cm off.
-INTO_RADIUS = {"round": 0.065, "square": 0.075}
+INTO_RADIUS = {"round": 0.065, "square": 0.085}
 
 
 def container_centre(tr: Tracking, name: str) -> tuple[float, float] | None:
@@ -159,6 +159,19 @@ def seen_position(tr: Tracking, name: str, b: Blob) -> tuple[float, float]:
     see of it when a container's wall hides its base."""
     a = tr.appearances[name]
     return tr.plane.to_table(b.cx, b.cy, 0.5 * a.shape.height + 0.005)
+
+
+def _plane_scale(tr: Tracking, name: str) -> float:
+    """How much the table plane stretches distances at a container: its silhouette's width at
+    its base, measured on the plane, over its known width (1 where the plane is right; a
+    perturbed camera makes the estimated plane 0.7-1.5x off).  Distances to the container's
+    centre are divided by it, so *inside* is judged at the container's own scale."""
+    a = tr.appearances[name]
+    b = tr.tracks[name].rests[0].blob
+    left = tr.plane.to_table(float(b.x0), float(b.y1))
+    right = tr.plane.to_table(float(b.x1), float(b.y1))
+    measured = math.hypot(right[0] - left[0], right[1] - left[1])
+    return min(1.6, max(0.6, measured / max(1e-6, a.shape.apparent_width)))
 
 
 def _into(
@@ -190,6 +203,8 @@ def _into(
         if pc is None:
             continue
         d = math.hypot(po[0] - pc[0], po[1] - pc[1])
+        if not a.shape.round:  # a bowl's rim gives no clean base width to measure
+            d /= _plane_scale(tr, name)
         limit = INTO_RADIUS["round" if a.shape.round else "square"]
         if d >= limit:
             continue
@@ -262,6 +277,22 @@ def _stands_on(tr: Tracking, c: Candidate) -> bool:
     return tr.appearances[c.name].kind is ObjectKind.BLOCK and c.distance_m < TOP_NEAR
 
 
+#: Two references this close in distance (ratio) are a tie, broken by the axis margin when
+#: the farther one is this much better aligned with an axis.
+TIE_RATIO = 1.15
+TIE_AXIS_GAIN = 0.3
+
+
+def _better_aligned(cands: list[Candidate]) -> Candidate | None:
+    """A candidate nearly as near as the nearest and much better aligned with an axis."""
+    first = cands[0]
+    ties = [c for c in cands[1:] if c.distance_m <= TIE_RATIO * first.distance_m]
+    if not ties:
+        return None
+    best = max(ties, key=lambda c: c.axis_margin)
+    return best if best.axis_margin >= first.axis_margin + TIE_AXIS_GAIN else None
+
+
 def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgement:
     """Reference and relation of ``obj`` standing as ``b`` at ``frame``."""
     details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}
@@ -280,6 +311,13 @@ def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgemen
     if _stands_on(tr, first):
         margin = (TOP_NEAR - first.distance_m) / TOP_NEAR
         return Judgement(obj, frame, Relation.TOP, first.name, margin, "top-near", cands, details)
+    rival = _better_aligned(cands)
+    if rival is not None:
+        # a near tie on distance: a placement is made along one axis of its reference, so the
+        # reference the offset runs along wins over the one it runs diagonally from
+        details["tie_broken_by_axis"] = {"nearest": first.name, "chosen": rival.name}
+        cands = [rival, *[c for c in cands if c is not rival]]
+        first = rival
     ratio = cands[1].distance_m / max(first.distance_m, 1e-9) if len(cands) > 1 else 9.0
     margin = min(1.0, max(0.0, (ratio - 1.0) / 0.4)) * min(1.0, first.axis_margin / 0.5)
     details["reference_ratio"] = round(ratio, 2)

@@ -34,6 +34,7 @@ from longvil.perception.segment import (
     OccluderParams,
     blob_of,
     blobs,
+    components_touching,
     dilate,
     occluder_mask,
     open_mask,
@@ -339,6 +340,7 @@ class Tracker:
         self.drawer_open_at_start: bool | None = None
         self._drawer_cols: tuple[int, int] | None = None
         self._drawer_top = 0
+        self._carcass_rows = 1
         self._drawer_rest: tuple[int, int, float] | None = None  # (start, last, bottom)
         self._drawer_run: list[tuple[int, float]] = []
         self._drawer_state: bool | None = None
@@ -411,6 +413,8 @@ class Tracker:
         inset = max(1, b.width // 8)
         self._drawer_cols = (b.x0 + inset, b.x1 - inset)
         self._drawer_top = b.y0
+        # rows at the top of the first sighting that are the carcass, open or closed
+        self._carcass_rows = max(1, b.height // 4)
         # a closed unit is wider than tall in the picture (top and front faces); an open one
         # shows the tray below it too
         ratio = b.aspect / max(1e-6, self.apps[d.name].shape.image_aspect())
@@ -787,6 +791,11 @@ class Tracker:
             return
         c0, c1 = self._drawer_cols
         region = dmask[self._drawer_top :, c0:c1]
+        # the tray is joined to the carcass: drawer-coloured pixels apart from it (an orange
+        # object in front of the drawer under a warm light) are not the tray
+        seed = np.zeros_like(region)
+        seed[: max(1, self._carcass_rows)] = True
+        region = components_touching(region, seed)
         occ_cols = occ[self._drawer_top :, c0:c1].any(axis=0)
         has = region.any(axis=0)
         bottoms = region.shape[0] - 1 - np.argmax(region[::-1, :], axis=0)
