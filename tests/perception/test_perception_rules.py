@@ -56,3 +56,21 @@ def test_a_near_tie_goes_to_the_reference_the_offset_runs_along() -> None:
     assert _better_aligned([box, far]) is None
     same = Candidate.between("corn", (0.12, -0.121), (0.0, 0.0))
     assert _better_aligned([box, same]) is None
+
+
+def test_nothing_moves_from_under_another_object() -> None:
+    """A block with something on top "moves" just as the top one is taken off: it was covered
+    and uncovered, not moved; a block whose top stays put while it moves is a real move (the
+    top judgement was wrong) and is kept."""
+    from longvil.perception.analysis import _uncovered
+    from longvil.perception.relations import World
+
+    world = World.start(["green cuboid", "red cylinder", "orange cube"])
+    world.place("red cylinder", Relation.TOP, "green cuboid")
+    base = Move("green cuboid", 574, 574, 890, 930, None, None)
+    taken_off = Move("red cylinder", 924, 924, 952, 996, None, None)
+    assert _uncovered(base, [base, taken_off], world, fps=30.0)
+    much_later = Move("red cylinder", 1400, 1400, 1450, 1500, None, None)
+    assert not _uncovered(base, [base, much_later], world, fps=30.0)
+    alone = Move("orange cube", 574, 574, 890, 930, None, None)
+    assert not _uncovered(alone, [alone, taken_off], world, fps=30.0)

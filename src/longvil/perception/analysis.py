@@ -131,6 +131,27 @@ def _with_progress(
             last = i
 
 
+#: how soon (s) after an object under another seemed to arrive somewhere the one on top must
+#: have been taken off for the "move" to count as the base being uncovered
+UNCOVER_WINDOW_S = 1.5
+
+
+def _uncovered(e: Move, events: list[Event], world: World, fps: float) -> bool:
+    """Is this "move" of an object that has something on top (in the plan so far) the base
+    being covered and uncovered — the one on top taken off just as the base reappeared?"""
+    tops = [o for o, s in world.supports.items() if s == ("on", e.obj)]
+    if not tops:
+        return False
+    window = UNCOVER_WINDOW_S * fps
+    return any(
+        isinstance(ev, Move)
+        and ev.obj in tops
+        and ev.grasp >= e.grasp
+        and abs(ev.grasp - e.place) <= window
+        for ev in events
+    )
+
+
 def plan_events(
     tr: Tracking, events: list[Event], notes: list[str] | None = None
 ) -> list[PlannedEvent]:
@@ -145,9 +166,9 @@ def plan_events(
             drawer = PlanStep.single(action, [e.start, e.end], f"the drawer's tray {e.op}s")
             out.append(PlannedEvent(e, None, drawer, (), before))
             continue
-        if e.src is not None and world.has_on_top(e.obj):
+        if _uncovered(e, events, world, tr.fps):
             # nothing is picked up from under another object: what "moved" was its visible
-            # part as the one put on it covered it
+            # part, as the one put on it covered it and was taken off again
             if notes is not None:
                 notes.append(
                     f"frames {e.grasp}-{e.place}: the {e.obj} seemed to move with something on "

@@ -156,15 +156,16 @@ BEHIND_BOX_TIP = 0.1
 
 
 def _hiding_place(
-    tr: Tracking, x: float, y: float, frame: int
+    tr: Tracking, obj: str, x: float, y: float, frame: int
 ) -> tuple[str, Literal["into", "behind"]] | None:
-    """Where an object the hand let go of at pixel (x, y) hid: in a container, or behind a
-    box's far wall."""
+    """Where ``obj``, let go of by the hand at pixel (x, y), hid: in a container, or behind a
+    box's far wall — unless it has the box's colour, which hides it inside the box too."""
     name = _container_at(tr, x, y, frame)
     if name is None:
         return None
     a = tr.appearances[name]
-    if a.kind.value != "drawer" and not a.shape.round:
+    same_colour = a.hue is not None and tr.appearances[obj].color == a.color
+    if a.kind.value != "drawer" and not a.shape.round and not same_colour:
         b = tr.tracks[name].rests[0].blob
         if (y - b.y0) / max(1.0, float(b.height)) < BEHIND_BOX_TIP:
             return name, "behind"
@@ -228,6 +229,14 @@ def _release_point(
     return None
 
 
+def _order_key(e: Event) -> tuple[int, int]:
+    """Moves by their put-down, drawer actions by when the tray began to move: the tray's new
+    reading settles late when the hand, turning to the next object, still covers it."""
+    if isinstance(e, DrawerAction):
+        return (e.start, e.start)
+    return (e.end, e.start)
+
+
 def manipulation_events(tr: Tracking) -> list[Event]:
     """Every move and drawer action, in the order they began."""
     events: list[Event] = []
@@ -269,7 +278,7 @@ def manipulation_events(tr: Tracking) -> list[Event]:
                 f, xy = rel
                 mv.place = mv.settle = f
                 mv.release_xy = xy
-                hide = _hiding_place(tr, xy[0], xy[1], f)
+                hide = _hiding_place(tr, name, xy[0], xy[1], f)
                 if hide is not None:
                     mv.hidden_in, mv.hidden_relation = hide
                 mv.notes.append(
@@ -279,6 +288,7 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             else:
                 mv.notes.append("never seen again at rest, and no hand dwell says where it went")
             events.append(mv)
+    events = _split_carries(tr, dwells, events)
     for e in tr.drawer_events:
         events.append(DrawerAction(e.op, e.start, e.end, abs(e.after - e.before)))
     # put-downs are confirmed reliably, pick-ups less so (a brief occlusion can look like one):
@@ -292,6 +302,57 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             ev.lift = max(ev.lift, ev.grasp)
         prev_end = max(prev_end, ev.end)
     return events
+
+
+def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Event]:
+    """One hand carries one object: a move of X during which another object was picked up and
+    put down is two moves of X — X was put down where it could not be seen, at the last hand
+    dwell before the other pick-up, and taken from there after the other put-down.  Only a
+    hiding place the hand's stop shows is accepted: behind the box, or into a container other
+    than the drawer (whose contents the tray's travel accounts for).  Otherwise the move stays."""
+    out: list[Event] = []
+    for ev in moves:
+        if not isinstance(ev, Move) or ev.src is None or ev.dst is None:
+            out.append(ev)
+            continue
+        end = max(ev.place, ev.settle)
+        inner = [
+            m
+            for m in moves
+            if isinstance(m, Move) and m.obj != ev.obj and ev.lift < m.grasp and m.place < end
+        ]
+        if not inner:
+            out.append(ev)
+            continue
+        first = min(inner, key=lambda m: m.grasp)
+        last = max(inner, key=lambda m: m.place)
+        stop: tuple[int, tuple[str, Literal["into", "behind"]]] | None = None
+        for i in dwells:
+            f = tr.frames[i]
+            if ev.lift < f < first.grasp:
+                x, y = tr.hand_tip[i]
+                sb = ev.src.blob
+                if math.hypot(x - sb.cx, y - sb.cy) < 1.2 * math.sqrt(sb.area):
+                    continue  # still where it was picked up
+                hide = _hiding_place(tr, ev.obj, float(x), float(y), f)
+                if hide is not None and tr.appearances[hide[0]].kind.value != "drawer":
+                    stop = (f, hide)
+        if stop is None or (SPLIT_BEHIND_ONLY and stop[1][1] != "behind"):
+            out.append(ev)
+            continue
+        f, (box, rel) = stop
+        put = Move(ev.obj, ev.grasp, ev.lift, f, f, ev.src, None, box, rel)
+        put.notes.append(
+            f"the hand carried the {first.obj} while the {ev.obj} was out of sight: it was put "
+            f"{rel} the {box} at frame {f} (the hand's last stop before) and taken from there"
+        )
+        start = max(last.settle, last.place) + 1
+        place = max(start, _release_at(tr, dwells, start, ev.dst))
+        out.extend([put, Move(ev.obj, start, start, place, max(place, ev.settle), None, ev.dst)])
+    return out
+
+
+SPLIT_BEHIND_ONLY = False
 
 
 def moved_between(tr: Tracking, start: int, end: int) -> dict[str, float]:
