@@ -18,6 +18,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception.segment import Blob
 from longvil.perception.tracking import Rest, Tracking
 
 
@@ -190,6 +191,12 @@ def _release_at(tr: Tracking, dwells: list[int], lift: int, dst: Rest) -> int:
     return place
 
 
+def _near(x: float, y: float, b: Blob) -> bool:
+    """Is the hand's lowest point (x, y) at the object standing as ``b``?"""
+    reach = 1.2 * math.sqrt(max(1, b.area)) + 6.0
+    return math.hypot(x - b.cx, y - b.cy) <= reach or math.hypot(x - b.cx, y - b.y1) <= reach
+
+
 #: a stop over a container counts when it is this far (seconds) from the pick-up and the put-down
 CONTAINER_STOP_GAP_S = 0.6
 
@@ -335,8 +342,16 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
                 if math.hypot(x - sb.cx, y - sb.cy) < 1.2 * math.sqrt(sb.area):
                     continue  # still where it was picked up
                 hide = _hiding_place(tr, ev.obj, float(x), float(y), f)
+                if (
+                    hide is not None
+                    and hide[1] == "into"
+                    and first.src is not None
+                    and _near(float(x), float(y), first.src.blob)
+                ):
+                    continue  # reaching into the container for the other object
                 if hide is not None and tr.appearances[hide[0]].kind.value != "drawer":
                     stop = (f, hide)
+                    break
         if stop is None or (SPLIT_BEHIND_ONLY and stop[1][1] != "behind"):
             out.append(ev)
             continue
@@ -344,7 +359,7 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
         put = Move(ev.obj, ev.grasp, ev.lift, f, f, ev.src, None, box, rel)
         put.notes.append(
             f"the hand carried the {first.obj} while the {ev.obj} was out of sight: it was put "
-            f"{rel} the {box} at frame {f} (the hand's last stop before) and taken from there"
+            f"{rel} the {box} at frame {f} (the hand's first stop there) and taken from there"
         )
         start = max(last.settle, last.place) + 1
         place = max(start, _release_at(tr, dwells, start, ev.dst))

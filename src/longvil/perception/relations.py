@@ -213,6 +213,10 @@ def _into(
             cb = t.rests[0].blob
             if b.y1 < cb.y0 + 0.22 * cb.height:
                 continue
+            # what is inside has its base hidden by the near wall: a silhouette reaching below
+            # the box's stands in front of it
+            if b.y1 > cb.y1 + 0.08 * cb.height:
+                continue
         margin = (limit - d) / limit
         if best is None or margin > best[1]:
             best = (name, margin)
