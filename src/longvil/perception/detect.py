@@ -29,6 +29,7 @@ from longvil.perception.segment import (
     blobs,
     color_mask,
     dilate,
+    erode,
     open_mask,
     whiteness,
 )
@@ -36,6 +37,9 @@ from longvil.perception.table import TablePlane
 
 #: Cost above which an object is left unassigned rather than matched to a poor blob.
 MAX_COST = 4.0
+#: a white object found only by the top-hat must fit its size and shape this well (the cloth's
+#: own white patches fit a bowl's size at some place and distance, but poorly)
+TOPHAT_MAX_COST = 2.5
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,44 @@ def _white_candidates(hsv: Image, table: Mask, min_area: int) -> list[Blob]:
     return [b for b in blobs(dilate(mask, 2), min_area)]
 
 
+def _assignment_costs(
+    apps: dict[str, Appearance],
+    names: list[str],
+    cands: list[Blob],
+    cand_pixels: list[npt.NDArray[np.uint8]],
+    plane: TablePlane,
+) -> npt.NDArray[np.float64]:
+    """Shape + colour cost of naming each candidate region after each object."""
+    cost = np.full((len(names), len(cands)), 50.0)
+    for i, n in enumerate(names):
+        for j, b in enumerate(cands):
+            wm = blob_width_m(plane, b)
+            cost[i, j] = _shape_cost(apps[n], b, wm) + _color_cost(apps[n], cand_pixels[j])
+    return cost
+
+
+def _white_tophat_candidates(hsv: Image, table: Mask, min_area: int) -> list[Blob]:
+    """White regions whiter than their surroundings within a window wider than any object (a
+    white top-hat): on a checked or patterned cloth the table has white patches of its own,
+    which swallow a white object standing on or beside them.  Used only where the plain
+    whiteness finds nothing that fits."""
+    import cv2
+
+    w = np.clip(whiteness(hsv), 0, 255).astype(np.uint8)
+    k = max(15, (hsv.shape[1] // 5) | 1)
+    se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+    hat = w.astype(np.float32) - cv2.morphologyEx(w, cv2.MORPH_OPEN, se).astype(np.float32)
+    inside = table & (hsv[..., 1] < 60)
+    if not inside.any():
+        return []
+    mad = float(np.median(np.abs(hat[table]))) + 1.0
+    mask = open_mask((hat > max(20.0, 6.0 * mad)) & inside, 1)
+    # a patch cut off by the table's edge is the cloth, not an object on it
+    rim = table & ~erode(table, 4)
+    shape = (int(rim.shape[0]), int(rim.shape[1]))
+    return [b for b in blobs(dilate(mask, 2), min_area) if not (b.full_mask(shape) & rim).any()]
+
+
 def detect_objects(
     hsv: Image,
     apps: dict[str, Appearance],
@@ -154,15 +196,29 @@ def detect_objects(
     out: dict[str, Detection] = {}
     for color, names in by_color.items():
         cands = candidates.get(color, [])
+        cand_pixels = [pixels[(color, j)] for j in range(len(cands))]
+        cost = _assignment_costs(apps, names, cands, cand_pixels, unit_plane)
+        rows, cols = linear_sum_assignment(cost)
+        limit = MAX_COST * 1.5
+        white = apps[names[0]].hue is None
+        if white and (
+            not cands or any(cost[i, j] > limit for i, j in zip(rows, cols, strict=True))
+        ):
+            # a white object lost in a white patch of the cloth: the top-hat's regions instead
+            hat = sorted(
+                _white_tophat_candidates(hsv, table & ~exclude, min_area * 4),
+                key=lambda b: -b.area,
+            )[: len(names) + 6]
+            hat_pixels = [hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask] for b in hat]
+            alt = _assignment_costs(apps, names, hat, hat_pixels, unit_plane)
+            a_rows, a_cols = linear_sum_assignment(alt)
+            fits = bool(hat) and float(alt[a_rows, a_cols].max()) <= TOPHAT_MAX_COST
+            if fits and (not cands or alt[a_rows, a_cols].sum() < cost[rows, cols].sum()):
+                notes.append(f"{', '.join(names)}: found against the cloth's pattern")
+                cands, cost, rows, cols = hat, alt, a_rows, a_cols
         if not cands:
             notes.extend(f"{n}: no {color} region in the first frame" for n in names)
             continue
-        cost = np.full((len(names), len(cands)), 50.0)
-        for i, n in enumerate(names):
-            for j, b in enumerate(cands):
-                wm = blob_width_m(unit_plane, b)
-                cost[i, j] = _shape_cost(apps[n], b, wm) + _color_cost(apps[n], pixels[(color, j)])
-        rows, cols = linear_sum_assignment(cost)
         for i, j in zip(rows, cols, strict=True):
             name = names[int(i)]
             c = float(cost[i, j])
