@@ -6,6 +6,12 @@ grasp, low hover, high hover) x 2 finger axes (along x, along y).  Prints the mi
 pose, split into the near half (y < -0.5, in front of the base) and the far half.
 
     .venv/bin/python benchmarks/execute_reach.py -0.95,0.10 -0.95,0.0 -0.95,0.20 -1.0,0.05
+
+``--radial``: for the executor's base pose, the share of poses reached at each distance from the
+base (rings, every 10 degrees inside the workspace, tool heights 3, 10, 18, 25 cm, both finger
+axes) -- where :data:`longvil.sim.catalog.REACH_MIN` / ``REACH_MAX`` come from.
+
+    .venv/bin/python benchmarks/execute_reach.py --radial
 """
 
 from __future__ import annotations
@@ -15,8 +21,10 @@ import itertools
 import math
 from collections.abc import Sequence
 
+from longvil.sim.catalog import REACH_MAX, REACH_MIN, WORKSPACE
 from longvil.sim.kinematics import Chain, load_chain, rpy_matrix, transform
 from longvil.sim.robot import (
+    BASE_POSITION,
     BASE_YAW,
     HOME_Q,
     IK_POSITION_TOLERANCE,
@@ -62,10 +70,44 @@ def misses(base: tuple[float, float, float]) -> tuple[int, list[tuple[float, flo
     return n, out
 
 
+RADII = (0.18, 0.20, 0.22, 0.24, 0.26, 0.28, 0.30, 0.50, 0.75, 0.78, 0.80, 0.82, 0.84)
+RADIAL_ZS = (0.03, 0.10, 0.18, 0.25)
+
+
+def radial() -> None:
+    """Reached / tried poses per distance from the executor's base and tool height."""
+    base = BASE_POSITION
+    chain = chain_at(base)
+    x0, _, x1, y1 = WORKSPACE
+    print("tool z  " + "  ".join(f"{r:>6.2f}" for r in RADII))
+    for z in RADIAL_ZS:
+        cells = []
+        for r in RADII:
+            ok = n = 0
+            for deg in range(-80, 81, 10):
+                a = math.radians(90 + deg)
+                x, y = base[0] + r * math.cos(a), base[1] + r * math.sin(a)
+                if y > y1 or not x0 <= x <= x1:
+                    continue
+                for axis in AXES:
+                    n += 1
+                    res = chain.solve(
+                        (x, y, z), down_rotation(axis), seeds(base, (x, y)), HOME_Q,
+                        IK_POSITION_TOLERANCE * 0.5, IK_ROTATION_TOLERANCE * 0.5,
+                    )  # fmt: skip
+                    ok += res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE)
+            cells.append(f"{ok:>2}/{n:<3}")
+        print(f"{z:6.2f}  " + "  ".join(cells), flush=True)
+    print(f"the catalog's reachable ring: {REACH_MIN:.2f} .. {REACH_MAX:.2f} m from the base")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("bases", nargs="+", help="base poses y,z (x = 0), e.g. -0.95,0.10")
+    ap.add_argument("bases", nargs="*", help="base poses y,z (x = 0), e.g. -0.95,0.10")
+    ap.add_argument("--radial", action="store_true", help="reach by distance from the base")
     args = ap.parse_args(argv)
+    if args.radial:
+        radial()
     for spec in args.bases:
         by, bz = (float(v) for v in spec.split(","))
         n, miss = misses((0.0, by, bz))

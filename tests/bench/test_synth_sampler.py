@@ -21,7 +21,7 @@ from longvil.bench.synth.sampler import (
 )
 from longvil.domain import Op, Relation
 from longvil.errors import ConfigError
-from longvil.sim.catalog import INITIAL_REGION, MAX_STACK, SPECS, WORKSPACE
+from longvil.sim.catalog import INITIAL_REGION, MAX_STACK, SPECS, WORKSPACE, within_reach
 from longvil.sim.physical import fits_interior, rect_at, rects_overlap
 from longvil.world.strict import StrictWorld
 
@@ -52,6 +52,7 @@ def _check_final_scene(task: SynthTask) -> None:
             r = rect_at(x, y, spec.footprint)
             assert WORKSPACE[0] <= r[0] and r[2] <= WORKSPACE[2], a
             assert WORKSPACE[1] <= r[1] and r[3] <= WORKSPACE[3], a
+            assert within_reach(x, y), (task.id, a, x, y)
         for b in names[i + 1 :]:
             assert not rects_overlap(rects[a], rects[b]), (task.id, a, b)
     # Stacks are short and stand on flat tops; contents fit their container.

@@ -6,9 +6,16 @@ import pytest
 
 from longvil.domain import Action, Relation
 from longvil.errors import PreconditionError
-from longvil.sim.catalog import MAX_STACK, SPECS, WORKSPACE, spec_of
+from longvil.sim.catalog import (
+    MAX_STACK,
+    SPECS,
+    WORKSPACE,
+    rect_within_reach,
+    spec_of,
+    within_reach,
+)
 from longvil.sim.meshes import Mesh
-from longvil.sim.physical import Implausible, PhysicalWorld
+from longvil.sim.physical import Implausible, PhysicalWorld, finger_slot
 from longvil.sim.shapes import body_model, drawer_model
 from longvil.world.strict import StrictWorld
 
@@ -109,6 +116,62 @@ def test_drawer_contents_ride_with_the_tray() -> None:
     assert w.pos["orange cube"][1] == pytest.approx(y_open - travel)
     with pytest.raises(PreconditionError, match="closed"):
         w.apply(Action.pick("orange cube"))
+
+
+def test_targets_out_of_the_arms_reach_are_refused() -> None:
+    # The base stands at (0, -0.95): a spot 0.2 m in front of it is too near, a front corner
+    # 0.86 m away too far.
+    assert within_reach(0.0, -0.5) and not within_reach(0.0, -0.75)
+    assert not within_reach(0.34, -0.16)
+    w = _world({"orange cube": (0.0, -0.6), "tomato": (0.2, -0.4), "red cylinder": (0.3, -0.3)})
+    w.apply(Action.pick("tomato"))
+    with pytest.raises(Implausible, match="out of the arm's reach"):
+        w.apply(Action.place("orange cube", Relation.BEHIND))  # (0, -0.7): 0.25 m from the base
+    with pytest.raises(Implausible, match="out of the arm's reach"):
+        w.apply(Action.place("red cylinder", Relation.FRONT))  # (0.3, -0.2): 0.81 m away
+    w.apply(Action.place("orange cube", Relation.FRONT))
+    assert rect_within_reach((-0.1, -0.5, 0.1, -0.3))
+    assert not rect_within_reach((-0.1, -0.7, 0.1, -0.5))
+
+
+def test_taking_things_out_of_containers_needs_the_hand_over_the_rim() -> None:
+    # A chili lying in the 7 cm deep box sits too low for the 21 cm hand to pass over the rim;
+    # a tomato stands tall enough, alone or beside a cube (fingers along x, the cube beside).
+    w = _world({"blue box": (0.25, -0.5), "chili": (0.0, -0.5), "tomato": (-0.1, -0.35),
+                "orange cube": (-0.2, -0.5)})  # fmt: skip
+    for obj in ("chili", "tomato"):
+        w.apply(Action.pick(obj))
+        w.apply(Action.place("blue box", Relation.INTO))
+    with pytest.raises(Implausible, match="cannot reach that low into the blue box"):
+        w.apply(Action.pick("chili"))
+    assert w.check(Action.pick("tomato")) is None
+    assert w.reach_in("blue box", "tomato") is None
+    # In a bowl (its rim 5 cm high) the fingers reach the chili.
+    w = _world({"white bowl": (0.25, -0.5), "chili": (0.0, -0.5)})
+    w.apply(Action.pick("chili"))
+    w.apply(Action.place("white bowl", Relation.INTO))
+    assert w.check(Action.pick("chili")) is None
+
+
+def test_taking_things_out_of_containers_needs_room_for_the_fingers() -> None:
+    # Alone in the box, or beside a corn, a 5 cm cube leaves room for both fingers; with a corn
+    # and a tomato beside it (they fit, by footprint), no arrangement leaves 2.9 cm on both of
+    # its sides.
+    assert finger_slot("blue box", "orange cube", (), True)
+    assert finger_slot("blue box", "orange cube", ("corn",), True)
+    assert not finger_slot("blue box", "orange cube", ("corn", "tomato"), True)
+    assert not finger_slot("blue box", "orange cube", ("corn", "tomato"), False)
+    w = _world({"blue box": (0.25, -0.5), "orange cube": (0.0, -0.5), "corn": (-0.1, -0.35),
+                "tomato": (-0.2, -0.5)})  # fmt: skip
+    for obj in ("orange cube", "corn"):
+        w.apply(Action.pick(obj))
+        w.apply(Action.place("blue box", Relation.INTO))
+    assert w.check(Action.pick("orange cube")) is None
+    w.apply(Action.pick("tomato"))
+    w.apply(Action.place("blue box", Relation.INTO))
+    assert w.check(Action.pick("orange cube")) == (
+        "pick('orange cube'): no room for the fingers beside the orange cube in the blue box"
+    )
 
 
 def test_strict_errors_come_first() -> None:

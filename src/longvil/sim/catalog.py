@@ -13,6 +13,7 @@ sample's ``positions`` alone reproduce the scene.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import StrEnum
@@ -225,6 +226,33 @@ WORKSPACE: tuple[float, float, float, float] = (-0.43, -0.8, 0.43, -0.16)
 INITIAL_REGION: tuple[float, float, float, float] = (-0.35, -0.73, 0.35, -0.22)
 #: Gap kept between footprints on the table.
 CLEARANCE = 0.008
+
+#: Where the Panda's base stands (x, y): on the table's far edge, centred (:mod:`longvil.sim.robot`).
+ARM_BASE_XY: tuple[float, float] = (0.0, -0.95)
+#: The arm's reachable ring (m, distance in the table plane from :data:`ARM_BASE_XY`): the
+#: Panda reaches every point of it with an upright gripper at every tool height the executor
+#: uses (3 cm for a grasp up to 25 cm for a hover over a stack), with both finger axes.
+#: ``benchmarks/execute_reach.py --radial`` measures it: everything is reached from 0.28 m to
+#: 0.78 m at 3, 10, 18 and 25 cm; at 0.26 m a 25 cm hover already misses, at 0.80 m a grasp
+#: misses.  The ring keeps 1–2 cm inside those bounds (a grasp is rarely dead centre).
+REACH_MIN = 0.29
+REACH_MAX = 0.76
+
+
+def within_reach(x: float, y: float) -> bool:
+    """Is (x, y) on the table inside the arm's reachable ring?"""
+    d = math.hypot(x - ARM_BASE_XY[0], y - ARM_BASE_XY[1])
+    return REACH_MIN <= d <= REACH_MAX
+
+
+def rect_within_reach(rect: tuple[float, float, float, float]) -> bool:
+    """Does the whole rectangle (x0, y0, x1, y1) lie inside the reachable ring?"""
+    bx, by = ARM_BASE_XY
+    far = max(math.hypot(x - bx, y - by) for x in (rect[0], rect[2]) for y in (rect[1], rect[3]))
+    nx, ny = min(max(bx, rect[0]), rect[2]), min(max(by, rect[1]), rect[3])
+    return math.hypot(nx - bx, ny - by) >= REACH_MIN and far <= REACH_MAX
+
+
 #: Tallest stack (objects standing on each other, the bottom one included).
 MAX_STACK = 3
 

@@ -13,7 +13,18 @@ table, a hand and real objects demand — :class:`Implausible`, also a ``Precond
   footprint fits beside what is already inside, and the object is not taller than the container
   allows (the drawer must still close);
 * **stacks are stable**: ``top`` needs a flat-topped block under it, a block on it, the stack
-  standing on the table and at most :data:`~longvil.sim.catalog.MAX_STACK` high.
+  standing on the table and at most :data:`~longvil.sim.catalog.MAX_STACK` high;
+* **the arm reaches it**: every relational target lies inside the Panda's reachable ring
+  (:data:`~longvil.sim.catalog.REACH_MIN` … :data:`~longvil.sim.catalog.REACH_MAX` from its
+  base on the far edge);
+* **a parallel gripper can take it out again**: picking an object out of a container needs
+  (1) its grasp point high enough that the 21 cm long hand (its underside
+  :data:`~longvil.sim.grasp.HAND_BOTTOM_ABOVE_TCP` above the grasp point) passes over the
+  container's rim — over the drawer's carcass when the fingers close along y — with the fingers
+  at most :data:`GRASP_TOP_DEPTH` below the object's top, and (2) room for the fingers: the
+  object and :data:`FINGER_ROOM` on both sides of it along the finger axis must fit in the
+  container with everything else that is in it (an arrangement the executor, which knows the
+  whole program, can make when it puts things in).
 
 Poses are exact and deterministic, so the demonstrator renders them and a robot can be checked
 against them; the table positions agree with the strict world's.
@@ -21,8 +32,9 @@ against them; the table positions agree with the strict world's.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from longvil.domain import Action, ObjectKind, Op, Relation
@@ -34,7 +46,9 @@ from longvil.sim.catalog import (
     Interior,
     ObjectSpec,
     spec_of,
+    within_reach,
 )
+from longvil.sim.grasp import HAND_BOTTOM_ABOVE_TCP, HAND_MARGIN, ROOT_THICKNESS
 from longvil.world.strict import RELATION_DISTANCE, StrictWorld
 
 Vec3 = tuple[float, float, float]
@@ -42,6 +56,20 @@ Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
 
 #: Spacing of the candidate spots tried inside a container.
 _SPOT_STEP = 0.004
+#: ... and of the spots tried for an object to be taken out again (with its finger room).
+_SLOT_STEP = 0.008
+#: Gap kept between contents when checking that a container can be arranged.
+_CONTENT_GAP = 0.003
+
+#: How far below an object's top the gripper closes on it at the highest (m): the executor's
+#: shallowest grasp (8 mm) and 2 mm to spare.
+GRASP_TOP_DEPTH = 0.010
+#: Room a finger of the Panda gripper needs beside an object along the finger axis (m): the
+#: finger's thickness where it meets the hand (:data:`~longvil.sim.grasp.ROOT_THICKNESS`), a
+#: 2 mm approach gap and 1 mm to spare.
+FINGER_ROOM = ROOT_THICKNESS + 0.003
+#: The widest object the gripper closes on (8 cm opening less a 2 mm approach gap per finger).
+GRIPPER_SPAN = 0.076
 
 
 class Implausible(PreconditionError):
@@ -102,6 +130,83 @@ def _spots(interior: Interior) -> list[tuple[float, float]]:
     # outwards leaves room for more, as a person filling a box does.
     pts.sort(key=lambda p: (-round(math.hypot(p[0], p[1]), 3), p[1], p[0]))
     return pts
+
+
+def _pack(objs: Sequence[str], taken: list[Rect], interior: Interior) -> bool:
+    """Do the footprints of ``objs`` (either way round, the biggest first) still fit on the
+    interior's floor beside ``taken`` (offsets from its centre), packed outwards?"""
+    taken = list(taken)
+    order = sorted(objs, key=lambda o: -spec_of(o).footprint[0] * spec_of(o).footprint[1])
+    for o in order:
+        hx, hy = spec_of(o).footprint
+        placed = False
+        for half in ((hx, hy), (hy, hx)):
+            for dx, dy in _spots(interior):
+                if not fits_interior(dx, dy, half, interior):
+                    continue
+                r = rect_at(dx, dy, half, _CONTENT_GAP)
+                if not any(rects_overlap(r, t) for t in taken):
+                    taken.append(r)
+                    placed = True
+                    break
+            if placed:
+                break
+        if not placed:
+            return False
+    return True
+
+
+#: Half the width of the band a finger sweeps across the finger axis (m): the Panda finger is
+#: 21 mm wide, and 1 mm to spare.
+FINGER_BAND = 0.0115
+
+
+def _rect_fits(r: Rect, interior: Interior, radius: float) -> bool:
+    """Does the rectangle ``r`` (offsets from the interior's centre) lie inside the interior (a
+    round one: inside ``radius``)?"""
+    if interior.round:
+        return all(math.hypot(x, y) <= radius for x in (r[0], r[2]) for y in (r[1], r[3]))
+    return (
+        -interior.hx <= r[0]
+        and r[2] <= interior.hx
+        and -interior.hy <= r[1]
+        and (r[3] <= interior.hy)
+    )
+
+
+@functools.lru_cache(maxsize=8192)
+def finger_slot(container: str, obj: str, others: tuple[str, ...], along_y: bool) -> bool:
+    """Can ``obj`` lie in ``container`` with ``others`` beside it and room for both fingers on
+    its sides along the finger axis (world y when ``along_y``): :data:`FINGER_ROOM` deep and
+    :data:`FINGER_BAND` either side of its centre line, inside the walls (a bowl's fingers
+    reach out over its sloping wall, up to its rim)?"""
+    cspec = spec_of(container)
+    interior = cspec.interior
+    assert interior is not None
+    radius = cspec.half[0] - 0.006  # a bowl's rim, inside its wall
+    hx, hy = spec_of(obj).footprint
+    n_x, n_y = int(interior.hx / _SLOT_STEP), int(interior.hy / _SLOT_STEP)
+    for i in range(-n_x, n_x + 1):
+        for j in range(-n_y, n_y + 1):
+            dx, dy = i * _SLOT_STEP, j * _SLOT_STEP
+            if not fits_interior(dx, dy, (hx, hy), interior):
+                continue
+            body = rect_at(dx, dy, (hx, hy))
+            if along_y:
+                fingers = [
+                    (dx - FINGER_BAND, dy - hy - FINGER_ROOM, dx + FINGER_BAND, dy - hy),
+                    (dx - FINGER_BAND, dy + hy, dx + FINGER_BAND, dy + hy + FINGER_ROOM),
+                ]
+            else:
+                fingers = [
+                    (dx - hx - FINGER_ROOM, dy - FINGER_BAND, dx - hx, dy + FINGER_BAND),
+                    (dx + hx, dy - FINGER_BAND, dx + hx + FINGER_ROOM, dy + FINGER_BAND),
+                ]
+            if all(_rect_fits(f, interior, radius) for f in fingers) and _pack(
+                others, [body, *fingers], interior
+            ):
+                return True
+    return False
 
 
 @dataclass
@@ -214,6 +319,8 @@ class PhysicalWorld:
         rect = rect_at(x, y, spec.footprint)
         if not rect_inside(rect, WORKSPACE):
             return f"({x:+.3f}, {y:+.3f}) is off the workspace"
+        if not within_reach(x, y):
+            return f"({x:+.3f}, {y:+.3f}) is out of the arm's reach"
         padded = rect_at(x, y, spec.footprint, CLEARANCE)
         for other, r in self.obstacles([name, *exclude]).items():
             if rects_overlap(padded, r):
@@ -246,6 +353,40 @@ class PhysicalWorld:
             if not any(rects_overlap(r, t) for t in taken):
                 return (dx, dy)
         return None
+
+    def rims(self, container: str) -> tuple[float, float]:
+        """Heights (table frame) the hand passes over reaching into ``container`` with the
+        fingers closing along x and along y: the rim; for the drawer, the open tray's walls
+        along x, the carcass (the hand's length lies along y) along y."""
+        spec = self.specs[container]
+        z = self.pos[container][2]
+        top = z + spec.half[2]
+        if spec.drawer is None:
+            return top, top
+        d = spec.drawer
+        return z + d.tray_centre[2] + d.tray_half[2], top
+
+    def reach_in(self, container: str, obj: str) -> str | None:
+        """``None`` when a parallel gripper can take ``obj`` out of ``container`` as things
+        are in it; else why not (see the module docstring)."""
+        spec = self.specs[obj]
+        interior = self.specs[container].interior
+        assert interior is not None
+        floor = self.pos[container][2] + interior.floor_z
+        grasp = floor + spec.height - GRASP_TOP_DEPTH
+        others = tuple(sorted(o for o in self.contents(container) if o != obj))
+        why = f"the {obj} is too wide for the gripper"
+        for along_y, rim in zip((True, False), reversed(self.rims(container)), strict=True):
+            across = spec.half[1] if along_y else spec.half[0]
+            if 2 * across > GRIPPER_SPAN:
+                continue
+            if grasp + HAND_BOTTOM_ABOVE_TCP < rim + HAND_MARGIN:
+                why = f"the hand cannot reach that low into the {container} for the {obj}"
+                continue
+            if finger_slot(container, obj, others, along_y):
+                return None
+            why = f"no room for the fingers beside the {obj} in the {container}"
+        return why
 
     # -- actions ------------------------------------------------------------------------------
 
@@ -294,6 +435,11 @@ class PhysicalWorld:
         spec = self.specs[obj]
         if not spec.movable:
             raise Implausible(f"pick({obj!r}): the {obj} is a fixture and stays where it is", index)
+        sup = self.strict.supports[obj]
+        if sup.kind == "in" and sup.ref is not None:
+            why = self.reach_in(sup.ref, obj)
+            if why is not None:
+                raise Implausible(f"pick({obj!r}): {why}", index)
         return Effect(action, obj, self.pos[obj], self.pos[obj]), _Updates()
 
     def _place(self, action: Action, index: int) -> tuple[Effect, _Updates]:

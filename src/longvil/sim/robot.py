@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 
 from longvil.domain import Relation
 from longvil.sim._pybullet import pb
-from longvil.sim.catalog import TABLE_CENTRE, TABLE_HALF, Interior, ObjectSpec
+from longvil.sim.catalog import ARM_BASE_XY, TABLE_CENTRE, TABLE_HALF, Interior, ObjectSpec
 from longvil.sim.grasp import Rect, finger_margin, finger_sides, fingers_clear, gripper_clear
 from longvil.sim.kinematics import (
     Chain,
@@ -86,7 +86,7 @@ FailureKind = Literal[
 # -- the arm ----------------------------------------------------------------------------------
 
 #: Base of the arm: on the table's far edge, centred, facing +y (see the module docstring).
-BASE_POSITION: Vec3 = (0.0, -0.95, 0.10)
+BASE_POSITION: Vec3 = (*ARM_BASE_XY, 0.10)
 BASE_YAW = math.pi / 2
 TIME_STEP = 1.0 / 240.0
 

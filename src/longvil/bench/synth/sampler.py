@@ -26,7 +26,13 @@ import numpy as np
 
 from longvil.domain import Action, ObjectKind, Op, Relation
 from longvil.errors import ConfigError, PreconditionError
-from longvil.sim.catalog import INITIAL_REGION, SPECS, WORKSPACE
+from longvil.sim.catalog import (
+    INITIAL_REGION,
+    SPECS,
+    WORKSPACE,
+    rect_within_reach,
+    within_reach,
+)
 from longvil.sim.physical import PhysicalWorld, rect_at, rect_inside, rects_overlap
 
 CLASSES: tuple[str, ...] = ("blockmanipulation", "tabletopcleanup", "vegetablesorting")
@@ -209,6 +215,31 @@ def _fixture_rect(name: str, x: float, y: float) -> tuple[float, float, float, f
     return rect_at(x, y, spec.footprint)
 
 
+#: How far inside a container's usable floor the centre of anything put into it stays (m):
+#: the narrowest object's half width, less a little.
+_INTERIOR_INSET = 0.012
+
+
+def _reach_areas(name: str, x: float, y: float) -> list[tuple[float, float, float, float]]:
+    """What of a fixture at (x, y) the arm must reach: where the centres of its contents can be
+    (a container's usable floor, inset by :data:`_INTERIOR_INSET`; the drawer's, with the tray
+    shut and pulled out) and the drawer's handle, shut and pulled out."""
+    spec = SPECS[name]
+    interior = spec.interior
+    if interior is None:
+        return []
+    ix, iy = interior.hx - _INTERIOR_INSET, interior.hy - _INTERIOR_INSET
+    cx, cy = x + interior.cx, y + interior.cy
+    if spec.drawer is None:
+        return [(cx - ix, cy - iy, cx + ix, cy + iy)]
+    travel = spec.drawer.travel
+    hx, hy, _ = spec.drawer.handle_position(0.0)
+    return [
+        (cx - ix, cy - iy, cx + ix, cy + iy + travel),
+        (x + hx, y + hy, x + hx, y + hy + travel),
+    ]
+
+
 #: The strip behind the drawer unit that its carcass hides from the camera; kept clear.
 _BEHIND_DRAWER = 0.09
 
@@ -228,6 +259,8 @@ def sample_layout(
             r = _fixture_rect(name, x, y)
             if not rect_inside(rect_at(x, y, SPECS[name].footprint), WORKSPACE):
                 continue
+            if not all(rect_within_reach(a) for a in _reach_areas(name, x, y)):
+                continue
             if any(rects_overlap(r, _pad(o, INITIAL_GAP)) for o in placed.values()):
                 continue
             placed[name], xy[name] = r, (x, y)
@@ -242,6 +275,8 @@ def sample_layout(
             x = _round(float(rng.uniform(x0 + hx, x1 - hx)))
             y = _round(float(rng.uniform(y0 + hy, y1 - hy)))
             r = rect_at(x, y, (hx, hy))
+            if not within_reach(x, y):
+                continue
             if any(rects_overlap(_pad(r, INITIAL_GAP), o) for o in placed.values()):
                 continue
             placed[name], xy[name] = r, (x, y)
