@@ -17,6 +17,13 @@ table, a hand and real objects demand — :class:`Implausible`, also a ``Precond
 * **the arm reaches it**: every relational target lies inside the Panda's reachable ring
   (:data:`~longvil.sim.catalog.REACH_MIN` … :data:`~longvil.sim.catalog.REACH_MAX` from its
   base on the far edge);
+* **a parallel gripper can hold it there**: wherever an object is picked up or put down on the
+  table (or on a stack), there must be a finger axis — across a side of it the gripper spans —
+  along which the fingers have room beside it (the tapered finger hulls of
+  :func:`~longvil.sim.grasp.finger_sides` with a 3 mm approach gap) and under which the
+  21 cm long hand (:data:`~longvil.sim.grasp.HAND_HALF_ALONG`) passes over everything nearby
+  (a chili put 0.10 m behind the 7 cm high box cannot be gripped: the hand would have to go
+  through the box's wall);
 * **a parallel gripper can take it out again**: picking an object out of a container needs
   (1) its grasp point high enough that the 21 cm long hand (its underside
   :data:`~longvil.sim.grasp.HAND_BOTTOM_ABOVE_TCP` above the grasp point) passes over the
@@ -48,7 +55,15 @@ from longvil.sim.catalog import (
     spec_of,
     within_reach,
 )
-from longvil.sim.grasp import HAND_BOTTOM_ABOVE_TCP, HAND_MARGIN, ROOT_THICKNESS
+from longvil.sim.grasp import (
+    HAND_BOTTOM_ABOVE_TCP,
+    HAND_HALF_ACROSS,
+    HAND_HALF_ALONG,
+    HAND_MARGIN,
+    ROOT_THICKNESS,
+    finger_sides,
+    fingers_clear,
+)
 from longvil.world.strict import RELATION_DISTANCE, StrictWorld
 
 Vec3 = tuple[float, float, float]
@@ -58,8 +73,9 @@ Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
 _SPOT_STEP = 0.004
 #: ... and of the spots tried for an object to be taken out again (with its finger room).
 _SLOT_STEP = 0.008
-#: Gap kept between contents when checking that a container can be arranged.
-_CONTENT_GAP = 0.003
+#: Gap kept between the footprints of a container's contents (m): things put into a container
+#: drop in from over its rim and settle, a few millimetres from where they were aimed.
+CONTENT_GAP = 0.010
 
 #: How far below an object's top the gripper closes on it at the highest (m): the executor's
 #: shallowest grasp (8 mm) and 2 mm to spare.
@@ -70,6 +86,9 @@ GRASP_TOP_DEPTH = 0.010
 FINGER_ROOM = ROOT_THICKNESS + 0.003
 #: The widest object the gripper closes on (8 cm opening less a 2 mm approach gap per finger).
 GRIPPER_SPAN = 0.076
+#: The fingertips below the grasp point, and the approach gap the fingers keep from the object.
+_TIP_BELOW_GRASP = 0.007
+_APPROACH_GAP = 0.003
 
 
 class Implausible(PreconditionError):
@@ -144,7 +163,7 @@ def _pack(objs: Sequence[str], taken: list[Rect], interior: Interior) -> bool:
             for dx, dy in _spots(interior):
                 if not fits_interior(dx, dy, half, interior):
                     continue
-                r = rect_at(dx, dy, half, _CONTENT_GAP)
+                r = rect_at(dx, dy, half, CONTENT_GAP)
                 if not any(rects_overlap(r, t) for t in taken):
                     taken.append(r)
                     placed = True
@@ -327,6 +346,48 @@ class PhysicalWorld:
                 return f"({x:+.3f}, {y:+.3f}) is taken by the {other}"
         return None
 
+    def top_z(self, name: str) -> float:
+        """The highest point of ``name`` and of whatever rests on or in it."""
+        held = self.held
+        parts = [name, *(o for o in self.strict.carried_by(name) if o != held)]
+        return max(self.pos[o][2] + self.specs[o].half[2] for o in parts)
+
+    def grip_room(
+        self, obj: str, x: float, y: float, top: float, exclude: Iterable[str] = ()
+    ) -> str | None:
+        """``None`` when a parallel gripper can hold ``obj`` standing at (x, y) with its top at
+        ``top`` (pick it up or let go of it there): some finger axis across which the gripper
+        spans it has room for the fingers beside it and the hand over everything nearby;
+        else why not.  ``exclude``: table objects not to count (the stack it stands on)."""
+        spec = self.specs[obj]
+        hx, hy = spec.footprint
+        grasp = top - GRASP_TOP_DEPTH
+        tip = grasp - _TIP_BELOW_GRASP
+        hand = grasp + HAND_BOTTOM_ABOVE_TCP - HAND_MARGIN
+        around = [(n, r, self.top_z(n)) for n, r in self.obstacles([obj, *exclude]).items()]
+        obstacles = [(r, t) for _, r, t in around]
+        why = f"the {obj} is too wide for the gripper"
+        for along_y in (True, False):
+            across = hy if along_y else hx
+            if 2 * across > GRIPPER_SPAN:
+                continue
+            a, c = (
+                (HAND_HALF_ACROSS, HAND_HALF_ALONG)
+                if along_y
+                else (HAND_HALF_ALONG, HAND_HALF_ACROSS)
+            )
+            shadow = (x - a, y - c, x + a, y + c)
+            over = [n for n, r, t in around if t > hand and rects_overlap(r, shadow)]
+            if over:
+                why = f"the hand would hit the {over[0]} beside the {obj}"
+                continue
+            sides = finger_sides((x, y), (hx, hy), along_y, obstacles)
+            if not fingers_clear(sides, _APPROACH_GAP, tip):
+                why = f"no room for the fingers beside the {obj}"
+                continue
+            return None
+        return why
+
     def interior_centre(self, container: str) -> Vec3:
         """World position of a container's usable floor centre (the drawer's moves with the tray)."""
         spec = self.specs[container]
@@ -342,7 +403,7 @@ class PhysicalWorld:
         assert interior is not None
         half = self.specs[obj].footprint
         taken = [
-            rect_at(*self.spot[o], self.specs[o].footprint, 0.003)
+            rect_at(*self.spot[o], self.specs[o].footprint, CONTENT_GAP)
             for o in self.contents(container)
             if o != obj and o in self.spot
         ]
@@ -438,8 +499,12 @@ class PhysicalWorld:
         sup = self.strict.supports[obj]
         if sup.kind == "in" and sup.ref is not None:
             why = self.reach_in(sup.ref, obj)
-            if why is not None:
-                raise Implausible(f"pick({obj!r}): {why}", index)
+        else:
+            x, y, z = self.pos[obj]
+            base = self.support_chain(obj)[-1]
+            why = self.grip_room(obj, x, y, z + spec.half[2], [base])
+        if why is not None:
+            raise Implausible(f"pick({obj!r}): {why}", index)
         return Effect(action, obj, self.pos[obj], self.pos[obj]), _Updates()
 
     def _place(self, action: Action, index: int) -> tuple[Effect, _Updates]:
@@ -465,6 +530,9 @@ class PhysicalWorld:
                 raise Implausible(f"{what}: a stack of {len(chain) + 1} would topple", index)
             tx, ty, tz = self.pos[top]
             after = (tx, ty, tz + tspec.half[2] + hspec.half[2])
+            why = self.grip_room(held, tx, ty, after[2] + hspec.half[2], [chain[-1]])
+            if why is not None:
+                raise Implausible(f"{what}: {why}", index)
         elif rel is Relation.INTO:
             cspec = self.specs[ref]
             interior = cspec.interior
@@ -481,7 +549,7 @@ class PhysicalWorld:
             x, y = self.strict.table_position(ref)
             dx, dy = rel.axis
             x, y = x + RELATION_DISTANCE * dx, y + RELATION_DISTANCE * dy
-            why = self.is_free(held, x, y)
+            why = self.is_free(held, x, y) or self.grip_room(held, x, y, hspec.height)
             if why is not None:
                 raise Implausible(f"{what}: {why}", index)
             after = (x, y, hspec.rest_z)

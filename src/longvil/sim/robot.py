@@ -140,6 +140,9 @@ LONG_TURN = 0.5
 
 GRASP_GAP = 0.011  # m between each open finger and the object before closing (at most)
 GRASP_MIN_GAP = 0.002  # m: the narrowest approach gap tried where neighbours are close
+#: m: where a neighbour limits the approach gap, the fingers open this much less than the
+#: widest gap that clears it (the finger hulls and the object's pose are known to a mm or so)
+GRASP_SLACK = 0.002
 GRASP_DEPTH = 0.016  # m from the object's top down to the tool point (preferred)
 GRASP_MIN_DEPTH = 0.008  # m: a grasp may move up to this close to the top to clear neighbours
 GRASP_FLOOR = 0.010  # m: the tool point stays this far above what the object stands on
@@ -197,6 +200,9 @@ REACH_NUDGE_STEP = 0.005
 NUDGE_TRIES = 6
 #: a table release raised no more than this leaves the fingers room beside the object
 PLACE_LIFT_ROOMY = 0.004
+#: m: the room for the approach gap a table placement leaves beside an object that the program
+#: picks up again (its first grasp pass wants 5 mm, and :data:`GRASP_SLACK` to spare)
+REGRASP_ROOM = 0.007
 
 
 class RobotFailure(Exception):
@@ -1161,6 +1167,9 @@ class Robot:
                     if fingers_clear(sides, gap, tip) and gripper_clear(
                         tool, half_across + gap, obstacles
                     ):
+                        if gap < max_gap - 1e-9:
+                            # what is beside it sets the gap: keep some room on the outside
+                            gap = max(gap - GRASP_SLACK, min(gap, GRASP_MIN_GAP + 0.001))
                         return tool, half_across + gap
         return None
 
@@ -1354,8 +1363,11 @@ class Robot:
         )
         first: RobotFailure | None = None
         reason = "out of reach at full stretch"
+        again = self.held is not None and self.held.obj in self.picked_later
         if self._place_plan(target)[2] > PLACE_LIFT_ROOMY:
             reason = "to clear what is beside it"
+        elif again and self._regrasp_margin(target) < REGRASP_ROOM:
+            reason = "to leave the fingers room to pick it up again"
         plans = []
         for a, b in shifts:
             moved = Target(
@@ -1365,12 +1377,17 @@ class Robot:
             )  # fmt: skip
             goal, release, lift = self._place_plan(moved)
             # fingers with room at the natural height first (the object can be picked up there
-            # again), then the least raised release that clears, then (nearer the arm only)
-            # whatever is in reach
-            tier = 0 if lift <= PLACE_LIFT_ROOMY else 1 if math.isfinite(lift) else 2
-            if tier == 2 and a > 0:
+            # again; if it will be, with room for the approach gap of that grasp), then the
+            # least raised release that clears, then (nearer the arm only) whatever is in reach
+            tier = 0 if lift <= PLACE_LIFT_ROOMY else 2 if math.isfinite(lift) else 3
+            key = lift if tier == 2 else 0.0
+            if tier == 0 and again:
+                margin = self._regrasp_margin(moved)
+                if margin < REGRASP_ROOM:
+                    tier, key = 1, -round(margin, 3)
+            if tier == 3 and a > 0:
                 continue
-            plans.append((tier, lift if tier == 1 else 0.0, a, b, goal, release, moved))
+            plans.append((tier, key, a, b, goal, release, moved))
         plans.sort(key=lambda t: t[:2])
         tries: Counter[int] = Counter()
         tried: set[tuple[float, float]] = set()
@@ -1397,6 +1414,22 @@ class Robot:
             return goal, release, moved
         assert first is not None
         raise first
+
+    def _regrasp_margin(self, target: Target) -> float:
+        """The room the fingers would have to spare (for the approach gap) picking the held
+        object up again where ``target`` puts it on the table: closing across it as they hold
+        it now, tips at the grasp height (:func:`~longvil.sim.grasp.finger_margin`)."""
+        assert self.held is not None
+        held = self.held.obj
+        lo, hi = self.upright_box(held)
+        half = ((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2)
+        axis = self.tool_pose()[:3, 1]
+        along_y = abs(axis[1]) >= abs(axis[0])
+        height = hi[2] - lo[2]
+        tip = max(height - GRASP_DEPTH, GRASP_FLOOR) - FINGER_TIP_BELOW_TCP
+        x, y, _ = target.position
+        sides = finger_sides((x, y), half, along_y, self._obstacles({held}))
+        return finger_margin(sides, tip)
 
     def _first_reachable(self, plans: list[tuple[Mat, float]], what: str) -> tuple[Mat, float]:
         failure: RobotFailure | None = None
