@@ -1302,11 +1302,15 @@ class Robot:
         top = max((t for r, t in obstacles if rects_overlap(area, r)), default=0.0)
         return max(0.0, top + DROP_OVER_RIM - (z - below))
 
-    def _goal_choice(self, goal: Mat, what: str, pivot: Floats | None = None) -> Mat:
+    def _goal_choice(
+        self, goal: Mat, what: str, pivot: Floats | None = None, ahead: Floats | None = None
+    ) -> Mat:
         """``goal`` or its twin with the fingers swapped (the gripper is symmetric): whichever the
         arm reaches with the smaller turn of the wrist.  The twin turns the hand half a turn
         about its own axis, or, given a ``pivot``, about the vertical through it (a held object
-        then lands on the same spot, turned round)."""
+        then lands on the same spot, turned round).  Given ``ahead`` (a move of the tool still
+        to come from there, such as pulling the drawer's tray), one from which the arm also
+        reaches the end of that move, hand unturned, comes first."""
         q_now = self.q()
         options = []
         best: IKResult | None = None
@@ -1319,7 +1323,13 @@ class Robot:
         for cand in (goal, twin):
             res = self.solve(cand[:3, 3], cand[:3, :3], q_now, thorough=True)
             if res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE):
-                options.append((float(np.abs(res.q - q_now).max()), cand))
+                cost = float(np.abs(res.q - q_now).max())
+                if ahead is not None:
+                    end = cand[:3, 3] + np.asarray(ahead, dtype=np.float64)
+                    then = self.solve(end, cand[:3, :3], res.q)
+                    if not then.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE):
+                        cost += 10.0
+                options.append((cost, cand))
             best = res if best is None or res.position_error < best.position_error else best
         if not options:
             p = goal[:3, 3]
@@ -1708,7 +1718,11 @@ class Robot:
         # the hand must lean away from the carcass (+y), so the approach axis points to −y
         if rot[1, 2] > 0:
             rot = down_rotation((1.0, 0.0, 0.0), -HANDLE_TILT)
-        grasp = self._goal_choice(transform(rot, handle + np.asarray(HANDLE_OFFSET)), label)
+        orn = pb.getBasePositionAndOrientation(d.body, physicsClientId=self.client)[1]
+        slide = _matrix_of(orn)[:, 1] * (goal_ext - ext)
+        grasp = self._goal_choice(
+            transform(rot, handle + np.asarray(HANDLE_OFFSET)), label, ahead=slide
+        )
         parts: set[tuple[int, int | None]] = {(d.body, d.handle_link), (d.body, d.tray_link)}
         self._travel(grasp, f"{label} (reach the handle)", FINGER_MAX, parts)
         self._allowed = set(parts)

@@ -13,6 +13,16 @@ A task is drawn in three moves, all from one seeded generator:
    world *and* :class:`~longvil.sim.physical.PhysicalWorld` accept, weighted by the class's
    flavour (stacking and arranging blocks, putting things away, sorting vegetables into
    containers), never a no-op.  A walk that paints itself into a corner restarts.
+
+Tasks are physically sound for the Panda that executes them (:mod:`longvil.sim.execute`, its
+base at :data:`~longvil.sim.catalog.ARM_BASE_XY`): every initial position, every relational
+target and what the arm must reach of each fixture lie inside its reachable ring
+(:func:`~longvil.sim.catalog.within_reach`, measured by ``benchmarks/execute_reach.py
+--radial``); and :class:`~longvil.sim.physical.PhysicalWorld` accepts a pick or a place only
+where a parallel gripper has room for its fingers and its hand passes over what is nearby, an
+object is taken out of a container only over a rim the hand clears and with finger room beside
+it, and contents are packed with a gap.  These are computed from the catalog's geometry and the
+gripper's dimensions, never by running the simulator.
 """
 
 from __future__ import annotations
