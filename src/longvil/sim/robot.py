@@ -1254,6 +1254,11 @@ class Robot:
         load_clear = into or self._load_clear(target, obstacles)
         lift = self._drop_lift(target, obstacles) if into else 0.0
         max_lift = lift + (RELEASE_LIFT_CONTAINER if into else RELEASE_LIFT_TABLE)
+        if into and self.repick:
+            # to be picked out again from where it is put: the hand reaches in for it then, so
+            # it can now, and a low release keeps it where it was aimed (a dropped tomato
+            # rolls); the lowest release whose fingers and hand clear wins
+            lift = 0.0
         while lift <= max_lift + 1e-9:
             out = tool.copy()
             out[2, 3] += lift
