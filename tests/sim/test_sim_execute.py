@@ -187,3 +187,46 @@ def test_into_a_box_the_load_is_squared_and_let_go_of_over_the_rim(tmp_path: Pat
     quarter = math.pi / 2
     assert abs(yaw - round(yaw / quarter) * quarter) < math.radians(6)
     assert not [t for t in robot.touches if t.other == "blue box" and t.force > 1.0]
+
+
+def test_what_is_picked_out_again_is_let_go_of_low_inside_the_box(tmp_path: Path) -> None:
+    """An object the program takes out of the box again is let go of as low as fingers and hand
+    clear the walls (the hand reaches in for it later), not dropped over the rim."""
+    from longvil.domain import Relation
+    from longvil.sim.readback import body_box
+    from longvil.sim.robot import Robot
+
+    task = load_task(
+        write_task(
+            tmp_path,
+            {
+                **BLOCKS,
+                "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
+                "positions": {
+                    **BLOCKS["positions"],
+                    "blue box": {"x": 0.25, "y": -0.6, "z": 0.035},
+                },
+            },
+        )
+    )
+    client = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(client, task)
+        robot = Robot(scene, visual=False)
+        robot.wait(60)
+        robot.moveto(robot.getpos("orange cube"))
+        robot.pick()
+        robot.repick = True
+        robot.picked_later = {"orange cube"}
+        robot.moveto(robot.getpos("blue box", Relation.INTO))
+        _, (_, _, rim) = body_box(scene, "blue box")
+        (_, _, bottom), _ = body_box(scene, "orange cube")
+        assert bottom < rim - 0.03  # well inside, a few millimetres over the floor
+        robot.place()
+        robot.retreat()
+        robot.wait(120)
+        sup = robot.supports()
+    finally:
+        pb.disconnect(client)
+    assert sup["orange cube"] == ("in", "blue box")
+    assert not [t for t in robot.touches if t.other == "blue box" and t.force > 8.0]

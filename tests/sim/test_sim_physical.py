@@ -136,16 +136,17 @@ def test_targets_out_of_the_arms_reach_are_refused() -> None:
 
 def test_taking_things_out_of_containers_needs_the_hand_over_the_rim() -> None:
     # A chili lying in the 7 cm deep box sits too low for the 21 cm hand to pass over the rim;
-    # a tomato stands tall enough, alone or beside a cube (fingers along x, the cube beside).
-    w = _world({"blue box": (0.25, -0.5), "chili": (0.0, -0.5), "tomato": (-0.1, -0.35),
-                "orange cube": (-0.2, -0.5)})  # fmt: skip
-    for obj in ("chili", "tomato"):
+    # a tomato stands tall enough.
+    for obj, ok in (("chili", False), ("tomato", True)):
+        w = _world({"blue box": (0.25, -0.5), obj: (0.0, -0.5)})
         w.apply(Action.pick(obj))
         w.apply(Action.place("blue box", Relation.INTO))
-    with pytest.raises(Implausible, match="cannot reach that low into the blue box"):
-        w.apply(Action.pick("chili"))
-    assert w.check(Action.pick("tomato")) is None
-    assert w.reach_in("blue box", "tomato") is None
+        if ok:
+            assert w.check(Action.pick(obj)) is None
+            assert w.reach_in("blue box", obj) is None
+        else:
+            with pytest.raises(Implausible, match="cannot reach that low into the blue box"):
+                w.apply(Action.pick(obj))
     # In a bowl (its rim 5 cm high) the fingers reach the chili.
     w = _world({"white bowl": (0.25, -0.5), "chili": (0.0, -0.5)})
     w.apply(Action.pick("chili"))
@@ -156,22 +157,27 @@ def test_taking_things_out_of_containers_needs_the_hand_over_the_rim() -> None:
 def test_taking_things_out_of_containers_needs_room_for_the_fingers() -> None:
     # Alone in the box, or beside a corn, a 5 cm cube leaves room for both fingers; with a corn
     # and a tomato beside it (they fit, by footprint), no arrangement leaves 2.9 cm on both of
-    # its sides.
+    # its sides.  A banana (5.2 cm wide) does not leave them room even alone in the bowl.
     assert finger_slot("blue box", "orange cube", (), True)
     assert finger_slot("blue box", "orange cube", ("corn",), True)
     assert not finger_slot("blue box", "orange cube", ("corn", "tomato"), True)
     assert not finger_slot("blue box", "orange cube", ("corn", "tomato"), False)
-    w = _world({"blue box": (0.25, -0.5), "orange cube": (0.0, -0.5), "corn": (-0.1, -0.35),
-                "tomato": (-0.2, -0.5)})  # fmt: skip
-    for obj in ("orange cube", "corn"):
-        w.apply(Action.pick(obj))
-        w.apply(Action.place("blue box", Relation.INTO))
+    assert not finger_slot("white bowl", "banana", (), True)
+
+
+def test_one_of_several_things_in_a_container_is_not_taken_out() -> None:
+    # Dropped in over the rim, contents settle where they will: the sampler does not ask the
+    # gripper to find room between them.
+    w = _world({"blue box": (0.25, -0.5), "orange cube": (0.0, -0.5), "corn": (-0.1, -0.35)})
+    w.apply(Action.pick("orange cube"))
+    w.apply(Action.place("blue box", Relation.INTO))
     assert w.check(Action.pick("orange cube")) is None
-    w.apply(Action.pick("tomato"))
+    w.apply(Action.pick("corn"))
     w.apply(Action.place("blue box", Relation.INTO))
     assert w.check(Action.pick("orange cube")) == (
-        "pick('orange cube'): no room for the fingers beside the orange cube in the blue box"
+        "pick('orange cube'): the orange cube shares the blue box with the corn"
     )
+    assert w.check(Action.pick("corn")) is not None
 
 
 def test_strict_errors_come_first() -> None:

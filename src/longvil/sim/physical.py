@@ -28,10 +28,11 @@ table, a hand and real objects demand — :class:`Implausible`, also a ``Precond
   (1) its grasp point high enough that the 21 cm long hand (its underside
   :data:`~longvil.sim.grasp.HAND_BOTTOM_ABOVE_TCP` above the grasp point) passes over the
   container's rim — over the drawer's carcass when the fingers close along y — with the fingers
-  at most :data:`GRASP_TOP_DEPTH` below the object's top, and (2) room for the fingers: the
-  object and :data:`FINGER_ROOM` on both sides of it along the finger axis must fit in the
-  container with everything else that is in it (an arrangement the executor, which knows the
-  whole program, can make when it puts things in).
+  at most :data:`GRASP_TOP_DEPTH` below the object's top, (2) room for the fingers: the object
+  and :data:`FINGER_ROOM` on both sides of it along the finger axis must fit in the container,
+  and (3) nothing else in the container: things put into a container drop in over its rim and
+  settle where they will (a tomato rolls, a cuboid slides to the wall), so whether the fingers
+  find room between several of them is left to chance, and the benchmark does not ask for it.
 
 Poses are exact and deterministic, so the demonstrator renders them and a robot can be checked
 against them; the table positions agree with the strict world's.
@@ -436,6 +437,8 @@ class PhysicalWorld:
         floor = self.pos[container][2] + interior.floor_z
         grasp = floor + spec.height - GRASP_TOP_DEPTH
         others = tuple(sorted(o for o in self.contents(container) if o != obj))
+        if others:
+            return f"the {obj} shares the {container} with the {others[0]}"
         why = f"the {obj} is too wide for the gripper"
         for along_y, rim in zip((True, False), reversed(self.rims(container)), strict=True):
             across = spec.half[1] if along_y else spec.half[0]

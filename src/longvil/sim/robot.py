@@ -163,8 +163,8 @@ SPOT_STEP = 0.004
 #: how many of the best spots in a container are checked for leaving room for later objects
 LOOKAHEAD_SPOTS = 400
 #: a spot in a container is roomy when the fingers have this approach gap beside the object
-#: (with a few millimetres for where a dropped object comes to rest)
-REGRASP_GAP = 0.010  # m between candidate spots on a container's floor
+#: (the grasp's first pass wants 5 mm, and GRASP_SLACK to spare)
+REGRASP_GAP = 0.007
 #: tilts (rad) of the hand about its across axis tried for a grasp, level first
 GRASP_TILTS = (0.0, 0.1, -0.1, 0.2, -0.2, 0.3, -0.3, 0.4, -0.4)
 #: turns (rad) of the finger axis away from across the object, tried after the tilts; the pads
@@ -1045,6 +1045,8 @@ class Robot:
                 if repicks:
                     new_part = [(r, floor + load_h)]
                     for o_c, o_h, o_tip, base in repicks:
+                        if max(base) < 0.0:
+                            continue  # no room for its fingers wherever this one goes
                         best = -math.inf
                         for ax_y, m0 in zip((True, False), base, strict=True):
                             if m0 == -math.inf:
