@@ -221,7 +221,9 @@ def test_what_is_picked_out_again_is_let_go_of_low_inside_the_box(tmp_path: Path
         robot.moveto(robot.getpos("blue box", Relation.INTO))
         _, (_, _, rim) = body_box(scene, "blue box")
         (_, _, bottom), _ = body_box(scene, "orange cube")
-        assert bottom < rim - 0.01  # inside the box, not over its rim (a drop lets go at rim + 15 mm)
+        assert (
+            bottom < rim - 0.01
+        )  # inside the box, not over its rim (a drop lets go at rim + 15 mm)
         robot.place()
         robot.retreat()
         robot.wait(120)
