@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 
 from longvil.domain import Relation
 from longvil.sim._pybullet import pb
-from longvil.sim.catalog import TABLE_CENTRE, TABLE_HALF, Interior, ObjectSpec
+from longvil.sim.catalog import ARM_BASE_XY, TABLE_CENTRE, TABLE_HALF, Interior, ObjectSpec
 from longvil.sim.grasp import Rect, finger_margin, finger_sides, fingers_clear, gripper_clear
 from longvil.sim.kinematics import (
     Chain,
@@ -86,7 +86,7 @@ FailureKind = Literal[
 # -- the arm ----------------------------------------------------------------------------------
 
 #: Base of the arm: on the table's far edge, centred, facing +y (see the module docstring).
-BASE_POSITION: Vec3 = (0.0, -0.95, 0.10)
+BASE_POSITION: Vec3 = (*ARM_BASE_XY, 0.10)
 BASE_YAW = math.pi / 2
 TIME_STEP = 1.0 / 240.0
 
@@ -140,6 +140,9 @@ LONG_TURN = 0.5
 
 GRASP_GAP = 0.011  # m between each open finger and the object before closing (at most)
 GRASP_MIN_GAP = 0.002  # m: the narrowest approach gap tried where neighbours are close
+#: m: where a neighbour limits the approach gap, the fingers open this much less than the
+#: widest gap that clears it (the finger hulls and the object's pose are known to a mm or so)
+GRASP_SLACK = 0.002
 GRASP_DEPTH = 0.016  # m from the object's top down to the tool point (preferred)
 GRASP_MIN_DEPTH = 0.008  # m: a grasp may move up to this close to the top to clear neighbours
 GRASP_FLOOR = 0.010  # m: the tool point stays this far above what the object stands on
@@ -160,8 +163,8 @@ SPOT_STEP = 0.004
 #: how many of the best spots in a container are checked for leaving room for later objects
 LOOKAHEAD_SPOTS = 400
 #: a spot in a container is roomy when the fingers have this approach gap beside the object
-#: (with a few millimetres for where a dropped object comes to rest)
-REGRASP_GAP = 0.010  # m between candidate spots on a container's floor
+#: (the grasp's first pass wants 5 mm, and GRASP_SLACK to spare)
+REGRASP_GAP = 0.007
 #: tilts (rad) of the hand about its across axis tried for a grasp, level first
 GRASP_TILTS = (0.0, 0.1, -0.1, 0.2, -0.2, 0.3, -0.3, 0.4, -0.4)
 #: turns (rad) of the finger axis away from across the object, tried after the tilts; the pads
@@ -197,6 +200,9 @@ REACH_NUDGE_STEP = 0.005
 NUDGE_TRIES = 6
 #: a table release raised no more than this leaves the fingers room beside the object
 PLACE_LIFT_ROOMY = 0.004
+#: m: the room for the approach gap a table placement leaves beside an object that the program
+#: picks up again (its first grasp pass wants 5 mm, and :data:`GRASP_SLACK` to spare)
+REGRASP_ROOM = 0.007
 
 
 class RobotFailure(Exception):
@@ -1039,6 +1045,8 @@ class Robot:
                 if repicks:
                     new_part = [(r, floor + load_h)]
                     for o_c, o_h, o_tip, base in repicks:
+                        if max(base) < 0.0:
+                            continue  # no room for its fingers wherever this one goes
                         best = -math.inf
                         for ax_y, m0 in zip((True, False), base, strict=True):
                             if m0 == -math.inf:
@@ -1161,6 +1169,9 @@ class Robot:
                     if fingers_clear(sides, gap, tip) and gripper_clear(
                         tool, half_across + gap, obstacles
                     ):
+                        if gap < max_gap - 1e-9:
+                            # what is beside it sets the gap: keep some room on the outside
+                            gap = max(gap - GRASP_SLACK, min(gap, GRASP_MIN_GAP + 0.001))
                         return tool, half_across + gap
         return None
 
@@ -1245,6 +1256,11 @@ class Robot:
         load_clear = into or self._load_clear(target, obstacles)
         lift = self._drop_lift(target, obstacles) if into else 0.0
         max_lift = lift + (RELEASE_LIFT_CONTAINER if into else RELEASE_LIFT_TABLE)
+        if into and self.repick:
+            # to be picked out again from where it is put: the hand reaches in for it then, so
+            # it can now, and a low release keeps it where it was aimed (a dropped tomato
+            # rolls); the lowest release whose fingers and hand clear wins
+            lift = 0.0
         while lift <= max_lift + 1e-9:
             out = tool.copy()
             out[2, 3] += lift
@@ -1293,11 +1309,15 @@ class Robot:
         top = max((t for r, t in obstacles if rects_overlap(area, r)), default=0.0)
         return max(0.0, top + DROP_OVER_RIM - (z - below))
 
-    def _goal_choice(self, goal: Mat, what: str, pivot: Floats | None = None) -> Mat:
+    def _goal_choice(
+        self, goal: Mat, what: str, pivot: Floats | None = None, ahead: Floats | None = None
+    ) -> Mat:
         """``goal`` or its twin with the fingers swapped (the gripper is symmetric): whichever the
         arm reaches with the smaller turn of the wrist.  The twin turns the hand half a turn
         about its own axis, or, given a ``pivot``, about the vertical through it (a held object
-        then lands on the same spot, turned round)."""
+        then lands on the same spot, turned round).  Given ``ahead`` (a move of the tool still
+        to come from there, such as pulling the drawer's tray), one from which the arm also
+        reaches the end of that move, hand unturned, comes first."""
         q_now = self.q()
         options = []
         best: IKResult | None = None
@@ -1310,7 +1330,13 @@ class Robot:
         for cand in (goal, twin):
             res = self.solve(cand[:3, 3], cand[:3, :3], q_now, thorough=True)
             if res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE):
-                options.append((float(np.abs(res.q - q_now).max()), cand))
+                cost = float(np.abs(res.q - q_now).max())
+                if ahead is not None:
+                    end = cand[:3, 3] + np.asarray(ahead, dtype=np.float64)
+                    then = self.solve(end, cand[:3, :3], res.q)
+                    if not then.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE):
+                        cost += 10.0
+                options.append((cost, cand))
             best = res if best is None or res.position_error < best.position_error else best
         if not options:
             p = goal[:3, 3]
@@ -1354,8 +1380,11 @@ class Robot:
         )
         first: RobotFailure | None = None
         reason = "out of reach at full stretch"
+        again = self.held is not None and self.held.obj in self.picked_later
         if self._place_plan(target)[2] > PLACE_LIFT_ROOMY:
             reason = "to clear what is beside it"
+        elif again and self._regrasp_margin(target) < REGRASP_ROOM:
+            reason = "to leave the fingers room to pick it up again"
         plans = []
         for a, b in shifts:
             moved = Target(
@@ -1365,12 +1394,17 @@ class Robot:
             )  # fmt: skip
             goal, release, lift = self._place_plan(moved)
             # fingers with room at the natural height first (the object can be picked up there
-            # again), then the least raised release that clears, then (nearer the arm only)
-            # whatever is in reach
-            tier = 0 if lift <= PLACE_LIFT_ROOMY else 1 if math.isfinite(lift) else 2
-            if tier == 2 and a > 0:
+            # again; if it will be, with room for the approach gap of that grasp), then the
+            # least raised release that clears, then (nearer the arm only) whatever is in reach
+            tier = 0 if lift <= PLACE_LIFT_ROOMY else 2 if math.isfinite(lift) else 3
+            key = lift if tier == 2 else 0.0
+            if tier == 0 and again:
+                margin = self._regrasp_margin(moved)
+                if margin < REGRASP_ROOM:
+                    tier, key = 1, -round(margin, 3)
+            if tier == 3 and a > 0:
                 continue
-            plans.append((tier, lift if tier == 1 else 0.0, a, b, goal, release, moved))
+            plans.append((tier, key, a, b, goal, release, moved))
         plans.sort(key=lambda t: t[:2])
         tries: Counter[int] = Counter()
         tried: set[tuple[float, float]] = set()
@@ -1397,6 +1431,22 @@ class Robot:
             return goal, release, moved
         assert first is not None
         raise first
+
+    def _regrasp_margin(self, target: Target) -> float:
+        """The room the fingers would have to spare (for the approach gap) picking the held
+        object up again where ``target`` puts it on the table: closing across it as they hold
+        it now, tips at the grasp height (:func:`~longvil.sim.grasp.finger_margin`)."""
+        assert self.held is not None
+        held = self.held.obj
+        lo, hi = self.upright_box(held)
+        half = ((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2)
+        axis = self.tool_pose()[:3, 1]
+        along_y = abs(axis[1]) >= abs(axis[0])
+        height = hi[2] - lo[2]
+        tip = max(height - GRASP_DEPTH, GRASP_FLOOR) - FINGER_TIP_BELOW_TCP
+        x, y, _ = target.position
+        sides = finger_sides((x, y), half, along_y, self._obstacles({held}))
+        return finger_margin(sides, tip)
 
     def _first_reachable(self, plans: list[tuple[Mat, float]], what: str) -> tuple[Mat, float]:
         failure: RobotFailure | None = None
@@ -1675,7 +1725,11 @@ class Robot:
         # the hand must lean away from the carcass (+y), so the approach axis points to −y
         if rot[1, 2] > 0:
             rot = down_rotation((1.0, 0.0, 0.0), -HANDLE_TILT)
-        grasp = self._goal_choice(transform(rot, handle + np.asarray(HANDLE_OFFSET)), label)
+        orn = pb.getBasePositionAndOrientation(d.body, physicsClientId=self.client)[1]
+        slide = _matrix_of(orn)[:, 1] * (goal_ext - ext)
+        grasp = self._goal_choice(
+            transform(rot, handle + np.asarray(HANDLE_OFFSET)), label, ahead=slide
+        )
         parts: set[tuple[int, int | None]] = {(d.body, d.handle_link), (d.body, d.tray_link)}
         self._travel(grasp, f"{label} (reach the handle)", FINGER_MAX, parts)
         self._allowed = set(parts)

@@ -13,6 +13,16 @@ A task is drawn in three moves, all from one seeded generator:
    world *and* :class:`~longvil.sim.physical.PhysicalWorld` accept, weighted by the class's
    flavour (stacking and arranging blocks, putting things away, sorting vegetables into
    containers), never a no-op.  A walk that paints itself into a corner restarts.
+
+Tasks are physically sound for the Panda that executes them (:mod:`longvil.sim.execute`, its
+base at :data:`~longvil.sim.catalog.ARM_BASE_XY`): every initial position, every relational
+target and what the arm must reach of each fixture lie inside its reachable ring
+(:func:`~longvil.sim.catalog.within_reach`, measured by ``benchmarks/execute_reach.py
+--radial``); and :class:`~longvil.sim.physical.PhysicalWorld` accepts a pick or a place only
+where a parallel gripper has room for its fingers and its hand passes over what is nearby, an
+object is taken out of a container only over a rim the hand clears and with finger room beside
+it, and contents are packed with a gap.  These are computed from the catalog's geometry and the
+gripper's dimensions, never by running the simulator.
 """
 
 from __future__ import annotations
@@ -26,7 +36,13 @@ import numpy as np
 
 from longvil.domain import Action, ObjectKind, Op, Relation
 from longvil.errors import ConfigError, PreconditionError
-from longvil.sim.catalog import INITIAL_REGION, SPECS, WORKSPACE
+from longvil.sim.catalog import (
+    INITIAL_REGION,
+    SPECS,
+    WORKSPACE,
+    rect_within_reach,
+    within_reach,
+)
 from longvil.sim.physical import PhysicalWorld, rect_at, rect_inside, rects_overlap
 
 CLASSES: tuple[str, ...] = ("blockmanipulation", "tabletopcleanup", "vegetablesorting")
@@ -209,6 +225,31 @@ def _fixture_rect(name: str, x: float, y: float) -> tuple[float, float, float, f
     return rect_at(x, y, spec.footprint)
 
 
+#: How far inside a container's usable floor the centre of anything put into it stays (m):
+#: the narrowest object's half width, less a little.
+_INTERIOR_INSET = 0.012
+
+
+def _reach_areas(name: str, x: float, y: float) -> list[tuple[float, float, float, float]]:
+    """What of a fixture at (x, y) the arm must reach: where the centres of its contents can be
+    (a container's usable floor, inset by :data:`_INTERIOR_INSET`; the drawer's, with the tray
+    shut and pulled out) and the drawer's handle, shut and pulled out."""
+    spec = SPECS[name]
+    interior = spec.interior
+    if interior is None:
+        return []
+    ix, iy = interior.hx - _INTERIOR_INSET, interior.hy - _INTERIOR_INSET
+    cx, cy = x + interior.cx, y + interior.cy
+    if spec.drawer is None:
+        return [(cx - ix, cy - iy, cx + ix, cy + iy)]
+    travel = spec.drawer.travel
+    hx, hy, _ = spec.drawer.handle_position(0.0)
+    return [
+        (cx - ix, cy - iy, cx + ix, cy + iy + travel),
+        (x + hx, y + hy, x + hx, y + hy + travel),
+    ]
+
+
 #: The strip behind the drawer unit that its carcass hides from the camera; kept clear.
 _BEHIND_DRAWER = 0.09
 
@@ -228,6 +269,8 @@ def sample_layout(
             r = _fixture_rect(name, x, y)
             if not rect_inside(rect_at(x, y, SPECS[name].footprint), WORKSPACE):
                 continue
+            if not all(rect_within_reach(a) for a in _reach_areas(name, x, y)):
+                continue
             if any(rects_overlap(r, _pad(o, INITIAL_GAP)) for o in placed.values()):
                 continue
             placed[name], xy[name] = r, (x, y)
@@ -242,6 +285,8 @@ def sample_layout(
             x = _round(float(rng.uniform(x0 + hx, x1 - hx)))
             y = _round(float(rng.uniform(y0 + hy, y1 - hy)))
             r = rect_at(x, y, (hx, hy))
+            if not within_reach(x, y):
+                continue
             if any(rects_overlap(_pad(r, INITIAL_GAP), o) for o in placed.values()):
                 continue
             placed[name], xy[name] = r, (x, y)
