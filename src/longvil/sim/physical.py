@@ -140,7 +140,8 @@ def fits_interior(dx: float, dy: float, half: tuple[float, float], interior: Int
     return abs(dx) + half[0] <= interior.hx and abs(dy) + half[1] <= interior.hy
 
 
-def _spots(interior: Interior) -> list[tuple[float, float]]:
+def floor_spots(interior: Interior) -> list[tuple[float, float]]:
+    """Candidate offsets on a container's floor, in packing order."""
     n_x = int(interior.hx / _SPOT_STEP)
     n_y = int(interior.hy / _SPOT_STEP)
     pts = [
@@ -152,28 +153,50 @@ def _spots(interior: Interior) -> list[tuple[float, float]]:
     return pts
 
 
+def _first_free(
+    half: tuple[float, float],
+    spots: Sequence[tuple[float, float]],
+    taken: Sequence[Rect],
+    interior: Interior,
+    origin: tuple[float, float],
+    gap: float,
+) -> Rect | None:
+    """The first spot where a footprint ``half`` lies on the floor clear of ``taken``."""
+    for dx, dy in spots:
+        if fits_interior(dx, dy, half, interior):
+            r = rect_at(origin[0] + dx, origin[1] + dy, half, gap)
+            if not any(rects_overlap(r, t) for t in taken):
+                return r
+    return None
+
+
+def packs(
+    halves: Sequence[tuple[float, float]],
+    taken: Sequence[Rect],
+    interior: Interior,
+    gap: float,
+    origin: tuple[float, float] = (0.0, 0.0),
+) -> bool:
+    """Do footprints ``halves`` (half extents, in this order, either way round), each padded by
+    ``gap``, still fit on the interior's floor beside ``taken``, packed outwards one by one?
+    Rectangles are offsets from ``origin``, the interior's centre."""
+    placed = list(taken)
+    spots = floor_spots(interior)
+    for hx, hy in halves:
+        r = _first_free((hx, hy), spots, placed, interior, origin, gap)
+        if r is None:
+            r = _first_free((hy, hx), spots, placed, interior, origin, gap)
+        if r is None:
+            return False
+        placed.append(r)
+    return True
+
+
 def _pack(objs: Sequence[str], taken: list[Rect], interior: Interior) -> bool:
     """Do the footprints of ``objs`` (either way round, the biggest first) still fit on the
     interior's floor beside ``taken`` (offsets from its centre), packed outwards?"""
-    taken = list(taken)
     order = sorted(objs, key=lambda o: -spec_of(o).footprint[0] * spec_of(o).footprint[1])
-    for o in order:
-        hx, hy = spec_of(o).footprint
-        placed = False
-        for half in ((hx, hy), (hy, hx)):
-            for dx, dy in _spots(interior):
-                if not fits_interior(dx, dy, half, interior):
-                    continue
-                r = rect_at(dx, dy, half, CONTENT_GAP)
-                if not any(rects_overlap(r, t) for t in taken):
-                    taken.append(r)
-                    placed = True
-                    break
-            if placed:
-                break
-        if not placed:
-            return False
-    return True
+    return packs([spec_of(o).footprint for o in order], taken, interior, CONTENT_GAP)
 
 
 #: Half the width of the band a finger sweeps across the finger axis (m): the Panda finger is
@@ -408,7 +431,7 @@ class PhysicalWorld:
             for o in self.contents(container)
             if o != obj and o in self.spot
         ]
-        for dx, dy in _spots(interior):
+        for dx, dy in floor_spots(interior):
             if not fits_interior(dx, dy, half, interior):
                 continue
             r = rect_at(dx, dy, half)

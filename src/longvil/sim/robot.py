@@ -74,7 +74,7 @@ from longvil.sim.kinematics import (
     rpy_matrix,
     transform,
 )
-from longvil.sim.physical import fits_interior, rect_at, rects_overlap
+from longvil.sim.physical import fits_interior, packs, rect_at, rects_overlap
 from longvil.sim.scene import Scene
 from longvil.world.strict import RELATION_DISTANCE
 
@@ -1097,34 +1097,9 @@ class Robot:
     def _room_for(
         self, objs: Sequence[str], taken: list[Rect], cx: float, cy: float, interior: Interior
     ) -> bool:
-        """Do ``objs`` all still fit (footprints, squared, packed outwards one by one)?"""
-        taken = list(taken)
-        n_x, n_y = int(interior.hx / SPOT_STEP), int(interior.hy / SPOT_STEP)
-        spots = sorted(
-            (
-                (i * SPOT_STEP, j * SPOT_STEP)
-                for i in range(-n_x, n_x + 1)
-                for j in range(-n_y, n_y + 1)
-            ),
-            key=lambda p: (-round(math.hypot(*p), 3), p[1], p[0]),
-        )
-        for o in objs:
-            hx, hy, _ = self.spec(o).half
-            placed = False
-            for half in ((hx, hy), (hy, hx)):
-                for dx, dy in spots:
-                    if not fits_interior(dx, dy, half, interior):
-                        continue
-                    r = rect_at(cx + dx, cy + dy, (half[0] + 0.003, half[1] + 0.003))
-                    if not any(rects_overlap(r, t) for t in taken):
-                        taken.append(r)
-                        placed = True
-                        break
-                if placed:
-                    break
-            if not placed:
-                return False
-        return True
+        """Do ``objs`` all still fit (footprints, squared, 3 mm apart, packed outwards one by
+        one)?"""
+        return packs([self.spec(o).footprint for o in objs], taken, interior, 0.003, (cx, cy))
 
     def _obstacles(self, exclude: set[str]) -> list[tuple[Rect, float]]:
         """Collision parts of everything but ``exclude``, and the table top."""
