@@ -197,6 +197,11 @@ def _near(x: float, y: float, b: Blob) -> bool:
     return math.hypot(x - b.cx, y - b.cy) <= reach or math.hypot(x - b.cx, y - b.y1) <= reach
 
 
+def _at_pick(x: float, y: float, b: Blob) -> bool:
+    """Is the hand's lowest point (x, y) still where the object stood as ``b`` when picked?"""
+    return math.hypot(x - b.cx, y - b.cy) < 1.2 * math.sqrt(b.area)
+
+
 #: a stop over a container counts when it is this far (seconds) from the pick-up and the put-down
 CONTAINER_STOP_GAP_S = 0.6
 
@@ -228,20 +233,10 @@ def _release_point(
         if f <= after or f >= before:
             continue
         x, y = tr.hand_tip[i]
-        if src is not None and math.hypot(x - src.blob.cx, y - src.blob.cy) < 1.2 * math.sqrt(
-            src.blob.area
-        ):
+        if src is not None and _at_pick(float(x), float(y), src.blob):
             continue
         return f, (float(x), float(y))
     return None
-
-
-def _order_key(e: Event) -> tuple[int, int]:
-    """Moves by their put-down, drawer actions by when the tray began to move: the tray's new
-    reading settles late when the hand, turning to the next object, still covers it."""
-    if isinstance(e, DrawerAction):
-        return (e.start, e.start)
-    return (e.end, e.start)
 
 
 def manipulation_events(tr: Tracking) -> list[Event]:
@@ -313,8 +308,9 @@ def manipulation_events(tr: Tracking) -> list[Event]:
 
 def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Event]:
     """One hand carries one object: a move of X during which another object was picked up and
-    put down is two moves of X — X was put down where it could not be seen, at the last hand
-    dwell before the other pick-up, and taken from there after the other put-down.  Only a
+    put down is two moves of X — X was put down where it could not be seen, at the hand's first
+    stop at a hiding place (away from where X was picked) before the other pick-up, and taken
+    from there after the other put-down.  Only a
     hiding place the hand's stop shows is accepted: behind the box, or into a container other
     than the drawer (whose contents the tray's travel accounts for).  Otherwise the move stays."""
     out: list[Event] = []
@@ -338,8 +334,7 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
             f = tr.frames[i]
             if ev.lift < f < first.grasp:
                 x, y = tr.hand_tip[i]
-                sb = ev.src.blob
-                if math.hypot(x - sb.cx, y - sb.cy) < 1.2 * math.sqrt(sb.area):
+                if _at_pick(float(x), float(y), ev.src.blob):
                     continue  # still where it was picked up
                 hide = _hiding_place(tr, ev.obj, float(x), float(y), f)
                 if (
@@ -352,7 +347,7 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
                 if hide is not None and tr.appearances[hide[0]].kind.value != "drawer":
                     stop = (f, hide)
                     break
-        if stop is None or (SPLIT_BEHIND_ONLY and stop[1][1] != "behind"):
+        if stop is None:
             out.append(ev)
             continue
         f, (box, rel) = stop
@@ -365,9 +360,6 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
         place = max(start, _release_at(tr, dwells, start, ev.dst))
         out.extend([put, Move(ev.obj, start, start, place, max(place, ev.settle), None, ev.dst)])
     return out
-
-
-SPLIT_BEHIND_ONLY = False
 
 
 def moved_between(tr: Tracking, start: int, end: int) -> dict[str, float]:
