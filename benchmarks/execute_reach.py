@@ -54,6 +54,21 @@ def seeds(base: Sequence[float], p: Sequence[float]) -> list[list[float]]:
     return [[a, q2, 0.0, q4, 0.0, q6, 0.785] for q2, q4, q6 in postures]
 
 
+def reached(
+    chain: Chain,
+    base: tuple[float, float, float],
+    xyz: tuple[float, float, float],
+    axis: tuple[float, float, float],
+) -> bool:
+    """Does inverse kinematics put the upright tool at ``xyz`` with its fingers along ``axis``
+    within the executor's tolerances (solved to half of them, as the executor does)?"""
+    res = chain.solve(
+        xyz, down_rotation(axis), seeds(base, (xyz[0], xyz[1])), HOME_Q,
+        IK_POSITION_TOLERANCE * 0.5, IK_ROTATION_TOLERANCE * 0.5,
+    )  # fmt: skip
+    return bool(res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE))
+
+
 def misses(base: tuple[float, float, float]) -> tuple[int, list[tuple[float, float, float]]]:
     chain = chain_at(base)
     out: list[tuple[float, float, float]] = []
@@ -61,11 +76,7 @@ def misses(base: tuple[float, float, float]) -> tuple[int, list[tuple[float, flo
     for x, y, z in itertools.product(XS, YS, ZS):
         for axis in AXES:
             n += 1
-            res = chain.solve(
-                (x, y, z), down_rotation(axis), seeds(base, (x, y)), HOME_Q,
-                IK_POSITION_TOLERANCE * 0.5, IK_ROTATION_TOLERANCE * 0.5,
-            )  # fmt: skip
-            if not res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE):
+            if not reached(chain, base, (x, y, z), axis):
                 out.append((x, y, z))
     return n, out
 
@@ -91,11 +102,7 @@ def radial() -> None:
                     continue
                 for axis in AXES:
                     n += 1
-                    res = chain.solve(
-                        (x, y, z), down_rotation(axis), seeds(base, (x, y)), HOME_Q,
-                        IK_POSITION_TOLERANCE * 0.5, IK_ROTATION_TOLERANCE * 0.5,
-                    )  # fmt: skip
-                    ok += res.within(IK_POSITION_TOLERANCE, IK_ROTATION_TOLERANCE)
+                    ok += reached(chain, base, (x, y, z), axis)
             cells.append(f"{ok:>2}/{n:<3}")
         print(f"{z:6.2f}  " + "  ".join(cells), flush=True)
     print(f"the catalog's reachable ring: {REACH_MIN:.2f} .. {REACH_MAX:.2f} m from the base")
