@@ -43,3 +43,13 @@ def write_task(tmp: Path, data: dict[str, Any] | None = None) -> Path:
 
 def blocks_task(tmp: Path) -> TaskSample:
     return load_task(write_task(tmp))
+
+
+def blocks_and_box_task(tmp: Path) -> TaskSample:
+    """The three blocks with the blue box standing at (0.25, -0.6)."""
+    data = {
+        **BLOCKS,
+        "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
+        "positions": {**BLOCKS["positions"], "blue box": {"x": 0.25, "y": -0.6, "z": 0.035}},
+    }
+    return load_task(write_task(tmp, data))

@@ -15,7 +15,7 @@ from longvil.sim._pybullet import pb
 from longvil.sim.execute import execute_program, ground_truth_program, read_program
 from longvil.sim.readback import read_state
 from longvil.sim.scene import build_scene
-from tests.sim.support import BLOCKS, blocks_task, write_task
+from tests.sim.support import BLOCKS, blocks_and_box_task, blocks_task, write_task
 
 
 def test_ground_truth_program_runs_and_matches_the_strict_world(tmp_path: Path) -> None:
@@ -81,19 +81,7 @@ def test_an_unreachable_placement_is_reported_not_faked(tmp_path: Path) -> None:
 
 
 def test_read_back_of_a_stack_and_a_box(tmp_path: Path) -> None:
-    task = load_task(
-        write_task(
-            tmp_path,
-            {
-                **BLOCKS,
-                "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
-                "positions": {
-                    **BLOCKS["positions"],
-                    "blue box": {"x": 0.25, "y": -0.6, "z": 0.035},
-                },
-            },
-        )
-    )
+    task = blocks_and_box_task(tmp_path)
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(client, task)
@@ -147,19 +135,7 @@ def test_into_a_box_the_load_is_squared_and_let_go_of_over_the_rim(tmp_path: Pat
     from longvil.sim.readback import body_box
     from longvil.sim.robot import DROP_OVER_RIM, FINGER_TIP_BELOW_TCP, Robot, yaw_of
 
-    task = load_task(
-        write_task(
-            tmp_path,
-            {
-                **BLOCKS,
-                "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
-                "positions": {
-                    **BLOCKS["positions"],
-                    "blue box": {"x": 0.25, "y": -0.6, "z": 0.035},
-                },
-            },
-        )
-    )
+    task = blocks_and_box_task(tmp_path)
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(client, task)
@@ -196,19 +172,7 @@ def test_what_is_picked_out_again_is_let_go_of_low_inside_the_box(tmp_path: Path
     from longvil.sim.readback import body_box
     from longvil.sim.robot import Robot
 
-    task = load_task(
-        write_task(
-            tmp_path,
-            {
-                **BLOCKS,
-                "object_list": ["red cylinder", "orange cube", "green cuboid", "blue box"],
-                "positions": {
-                    **BLOCKS["positions"],
-                    "blue box": {"x": 0.25, "y": -0.6, "z": 0.035},
-                },
-            },
-        )
-    )
+    task = blocks_and_box_task(tmp_path)
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(client, task)
