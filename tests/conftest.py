@@ -25,6 +25,16 @@ SAMPLE_DIR = (
 )
 SAMPLE_JSON = SAMPLE_DIR / f"{SAMPLE_ID}.json"
 SAMPLE_VIDEO = SAMPLE_DIR / f"{SAMPLE_ID}_clean.mp4"
+#: The sample's ground-truth atomic actions (its ``action_sequences``), for tests that must not
+#: read ../shared to know what a right answer is.
+SAMPLE_ACTIONS = [
+    "pick('green cuboid')",
+    "place('blue hexagonalprism','front')",
+    "pick('purple triangularprism')",
+    "place('blue hexagonalprism','left')",
+    "pick('red cylinder')",
+    "place('blue hexagonalprism','top')",
+]
 RECORDED = SHARED / "longvilbench_sample" / "recorded_gpt4o"
 
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.conftest import SAMPLE_ACTIONS
+
 pytest.importorskip("cv2")
 pytest.importorskip("pybullet")
 
@@ -42,12 +44,5 @@ def test_demo_runs_offline_and_scores(tmp_path: Path) -> None:
     plan = json.loads(
         (out / "predictions" / "level2_6_blockmanipulation_5_clean" / "plan.json").read_text()
     )
-    assert plan["action_sequences"] == [
-        "pick('green cuboid')",
-        "place('blue hexagonalprism','front')",
-        "pick('purple triangularprism')",
-        "place('blue hexagonalprism','left')",
-        "pick('red cylinder')",
-        "place('blue hexagonalprism','top')",
-    ]
+    assert plan["action_sequences"] == SAMPLE_ACTIONS
     assert "EMA" in proc.stdout and "report.html" in proc.stdout

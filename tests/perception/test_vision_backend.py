@@ -20,21 +20,13 @@ from longvil.cli import main
 from longvil.domain import Action, PlanStep, Relation
 from longvil.program.compile import actions_of_text
 from longvil.video.io import open_video
-from tests.conftest import FIXTURES, SAMPLE_JSON, SAMPLE_VIDEO
+from tests.conftest import FIXTURES, SAMPLE_ACTIONS, SAMPLE_JSON, SAMPLE_VIDEO
 
 pytest.importorskip("cv2")
 from longvil.perception import backend as vision
 
 SYNTH = FIXTURES / "synthetic"
 OBJECTS = "blue hexagonalprism,green cuboid,purple triangularprism,red cylinder"
-SAMPLE_GT = [
-    "pick('green cuboid')",
-    "place('blue hexagonalprism','front')",
-    "pick('purple triangularprism')",
-    "place('blue hexagonalprism','left')",
-    "pick('red cylinder')",
-    "place('blue hexagonalprism','top')",
-]
 
 
 def _predicted(out: Path) -> list[str]:
@@ -60,7 +52,7 @@ def sample_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_real_sample_all_six_actions_right(sample_run: Path) -> None:
-    assert _predicted(sample_run) == SAMPLE_GT
+    assert _predicted(sample_run) == SAMPLE_ACTIONS
     trace = json.loads((sample_run / "trace.json").read_text())
     roles = [(e["stage"], e["role"], e["backend"]) for e in trace["entries"]]
     assert ("G_plan", "GetPlan", "vision") in roles
@@ -233,7 +225,7 @@ def test_no_ground_truth_reaches_the_pipeline(tmp_path: Path) -> None:
         assert main(argv) == 0
     finally:
         REGISTRY.unregister("spyvision")
-    assert _predicted(out) == SAMPLE_GT
+    assert _predicted(out) == SAMPLE_ACTIONS
     assert {name for name, _ in seen} >= {"VisionGetPlan", "VisionTemporalVerify",
                                           "VisionSpatialVerify"}  # fmt: skip
     forbidden = {str(round(v, 4)) for p in sample["positions"].values() for v in p.values()
