@@ -78,6 +78,7 @@ def track(data: Path, out: Path) -> int:
 def plan(roots: list[Path], diff: bool) -> int:
     from longvil.perception.analysis import plan_events
     from longvil.perception.events import manipulation_events
+    from longvil.perception.tracking import timed_by_hand
 
     right: dict[tuple[str, int, str], list[int]] = defaultdict(lambda: [0, 0])
     wrong: list[tuple[str, str, list[str]]] = []
@@ -85,6 +86,9 @@ def plan(roots: list[Path], diff: bool) -> int:
         for f in sorted(root.glob("*.pkl")):
             rec: dict[str, Any] = pickle.loads(f.read_bytes())
             tr = rec["tracking"]
+            # tracks stored before the drawer's events were timed by the hand get it here
+            # (timing twice changes nothing)
+            tr.drawer_events = timed_by_hand(tr)
             planned = plan_events(tr, manipulation_events(tr))
             pred = [str(a) for p in planned if p.step is not None for a in p.step.atomic()]
             key = (root.name, int(rec["level"]), str(rec["condition"]))

@@ -1,15 +1,17 @@
 """Regression tests for the rules that keep the vision backend honest on rendered level-3
-videos (seed 777 of ``longvil synth``, which none of the rules was tuned on before it failed):
-a drawer-coloured object in front of the drawer is not its tray, an object that vanished just
-behind the box was put behind it, and near ties on distance go to the reference the offset
-runs along."""
+videos (seeds 777, 2027 and 3030 of ``longvil synth``; each rule was written after the video
+failed): a drawer-coloured object in front of the drawer is not its tray, an object that
+vanished just behind the box was put behind it, near ties on distance go to the reference the
+offset runs along, an object put down and picked up again under the hand is two moves, the
+drawer opened when the hand pulled it (not when the tray was next seen), and an object taken
+off another is gone when its place shows the one below."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from longvil.domain import Relation
-from longvil.perception.analysis import analyse
+from longvil.perception.analysis import SceneAnalysis, analyse
 from longvil.perception.events import Move
 from longvil.perception.relations import Candidate, _better_aligned
 from longvil.video.io import open_video
@@ -19,9 +21,13 @@ SYNTH = FIXTURES / "synthetic"
 OBJECTS = ("tomato", "chili", "blue box", "drawer", "carrot", "eggplant")
 
 
-def _analyse(video: Path) -> object:
+def _analyse(video: Path, objects: tuple[str, ...] = OBJECTS) -> SceneAnalysis:
     with open_video(video) as r:
-        return analyse(str(video), r, OBJECTS, progress=False)
+        return analyse(str(video), r, objects, progress=False)
+
+
+def _steps(a: SceneAnalysis) -> list[str]:
+    return [str(x) for p in a.planned if p.step for x in p.step.atomic()]
 
 
 def test_an_orange_object_in_front_of_the_drawer_is_not_its_tray() -> None:
@@ -29,8 +35,8 @@ def test_an_orange_object_in_front_of_the_drawer_is_not_its_tray() -> None:
     colour; only drawer colour joined to the carcass is the tray, so no open/close is seen.
     (Frames 0-299 of level3_18_tabletopcleanup_1, complex: the carrot goes into the box.)"""
     a = _analyse(SYNTH / "drawer_untouched_complex.mp4")
-    assert a.tracking.drawer_events == []  # type: ignore[attr-defined]
-    steps = [str(x) for p in a.planned if p.step for x in p.step.atomic()]  # type: ignore[attr-defined]
+    assert a.tracking.drawer_events == []
+    steps = _steps(a)
     assert steps[:2] == ["pick('carrot')", "place('blue box','into')"]
 
 
@@ -38,9 +44,10 @@ def test_an_object_gone_just_behind_the_box_was_put_behind_it() -> None:
     """The carrot put 10 cm behind the box (its last action) is hidden by the box's far wall:
     where the hand let go of it — at the box's top edge, not over its inside — says behind."""
     a = _analyse(SYNTH / "behind_the_box_clean.mp4")
-    last = a.planned[-1]  # type: ignore[attr-defined]
+    last = a.planned[-1]
     assert isinstance(last.event, Move) and last.event.dst is None
     assert last.event.hidden_relation == "behind"
+    assert last.step is not None
     assert [str(x) for x in last.step.atomic()] == ["pick('carrot')", "place('blue box','behind')"]
 
 
@@ -74,3 +81,80 @@ def test_nothing_moves_from_under_another_object() -> None:
     assert not _uncovered(base, [base, much_later], world, fps=30.0)
     alone = Move("orange cube", 574, 574, 890, 930, None, None)
     assert not _uncovered(alone, [alone, taken_off], world, fps=30.0)
+
+
+def test_an_object_put_down_and_taken_again_under_the_hand_is_two_moves() -> None:
+    """The tomato is put right of the chili and picked up again while the hand hovers over it
+    (it is never seen there); the hand's 1.8 s stop on the way says where it stood.  (Seed
+    3030's level3_16_vegetablesorting_1, clean, whole video: a cut re-encoded differs enough
+    that the tomato is seen there.)"""
+    objects = ("chili", "banana", "eggplant", "corn", "white bowl", "drawer", "tomato")
+    a = _analyse(SYNTH / "put_down_under_the_hand_clean.mp4", objects)
+    assert _steps(a) == [
+        "pick('tomato')",
+        "place('white bowl','into')",
+        "pick('tomato')",
+        "place('chili','right')",
+        "pick('tomato')",
+        "place('banana','right')",
+        "pick('banana')",
+        "place('corn','front')",
+        "pick('tomato')",
+        "place('white bowl','into')",
+        "pick('tomato')",
+        "place('corn','right')",
+        "pick('tomato')",
+        "place('white bowl','into')",
+        "pick('tomato')",
+        "place('chili','right')",
+    ]
+    hidden = a.planned[1].event
+    assert isinstance(hidden, Move) and hidden.dst is not None
+    assert hidden.dst.origin == "under-hand"
+
+
+def test_the_drawer_opened_when_the_hand_pulled_it() -> None:
+    """The arm hides the tray from before the open until after the banana is in it; the hand's
+    pull (two stops over the drawer, the tray's travel apart) times the open before the banana's
+    put-down, so the banana goes into the open drawer.  (Frames 490-739 of seed 3030's
+    level3_13_vegetablesorting_1, clean.)"""
+    objects = ("chili", "drawer", "carrot", "white bowl", "tomato", "banana", "eggplant")
+    a = _analyse(SYNTH / "drawer_hidden_by_the_arm_clean.mp4", objects)
+    (e,) = a.tracking.drawer_events
+    assert e.op == "open" and e.timed_by == "hand"
+    assert _steps(a) == ["open()", "pick('banana')", "place('drawer','into')"]
+
+
+def test_an_object_taken_off_another_is_gone_when_the_one_below_shows() -> None:
+    """The purple prism, put on the orange cube, is taken off and into the box as the last
+    action: its place then shows the cube's top, which the cube's footprint (refreshed to what
+    was visible under the prism) no longer covered — the cube as first confirmed does.  (Seed
+    2027's level3_16_tabletopcleanup_1, clean, whole video.)"""
+    objects = (
+        "green cuboid",
+        "red cylinder",
+        "purple triangularprism",
+        "drawer",
+        "banana",
+        "orange cube",
+        "blue box",
+    )
+    a = _analyse(SYNTH / "top_taken_off_clean.mp4", objects)
+    assert _steps(a) == [
+        "pick('banana')",
+        "place('red cylinder','right')",
+        "pick('orange cube')",
+        "place('red cylinder','left')",
+        "pick('green cuboid')",
+        "place('blue box','into')",
+        "pick('red cylinder')",
+        "place('blue box','into')",
+        "pick('banana')",
+        "place('orange cube','right')",
+        "pick('purple triangularprism')",
+        "place('orange cube','top')",
+        "pick('red cylinder')",
+        "place('banana','behind')",
+        "pick('purple triangularprism')",
+        "place('blue box','into')",
+    ]

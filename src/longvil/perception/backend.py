@@ -255,6 +255,12 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int) -> tuple[Blob, int] | Non
     tr = a.tracking
     if obj not in tr.tracks:
         return None
+    for p in a.planned:  # a place only the hand's stop shows (events._split_stops)
+        e = p.event
+        if isinstance(e, Move) and e.obj == obj and e.dst is not None:
+            d = e.dst
+            if d.origin == "under-hand" and d.start <= frame <= (d.end or d.start):
+                return d.blob, frame
     r = tr.rest_at(obj, frame)
     if r is not None:
         return r.blob, frame

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception import hand
 from longvil.perception.segment import Blob
 from longvil.perception.tracking import Rest, Tracking
 
@@ -95,33 +96,15 @@ Event = Move | DrawerAction
 
 
 def hand_dwells(tr: Tracking, min_gap_s: float = 0.25) -> list[int]:
-    """Frames where the hand stood still (minima of its smoothed speed, while it is in view)."""
-    tips = tr.hand_tip
-    n = len(tips)
-    if n < 3:
-        return []
-    from longvil.video.keyframes import fill_gaps, smooth
+    """Analysed-frame indices where the hand stood still (see :func:`hand.dwells`)."""
+    return hand.dwells(tr.hand_tip, tr.frames, tr.fps, min_gap_s)
 
-    fx, fy = fill_gaps(tips[:, 0]), fill_gaps(tips[:, 1])
-    if fx is None or fy is None:
-        return []
-    filled = np.stack([fx, fy], axis=1)
-    step = max(1, tr.frames[1] - tr.frames[0]) if len(tr.frames) > 1 else 1
-    speed = np.r_[0.0, np.hypot(*np.diff(filled, axis=0).T)]
-    sm = smooth(speed, max(1.0, 0.1 * tr.fps / step))
-    seen = ~np.isnan(tips[:, 0])
-    out: list[int] = []
-    gap = max(1, round(min_gap_s * tr.fps / step))
-    for i in range(1, n - 1):
-        if not seen[i]:
-            continue
-        if sm[i] <= sm[i - 1] and sm[i] <= sm[i + 1] and sm[i] < np.percentile(sm[seen], 40):
-            if out and i - out[-1] < gap:
-                if sm[i] < sm[out[-1]]:
-                    out[-1] = i
-                continue
-            out.append(i)
-    return out
+
+#: a stop this long (s) while the hand carries an object, away from where it was picked up and
+#: where it came to rest, is a put-down and a pick-up at the same place (on the synthetic
+#: benchmark a pick-up or a put-down stops the hand for 0.73 s (median), a put-down with the
+#: pick-up again for 1.8 s; :data:`hand.STOP_RADIUS`)
+PUT_DOWN_STOP_S = 0.8
 
 
 def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
@@ -291,6 +274,7 @@ def manipulation_events(tr: Tracking) -> list[Event]:
                 mv.notes.append("never seen again at rest, and no hand dwell says where it went")
             events.append(mv)
     events = _split_carries(tr, dwells, events)
+    events = _split_stops(tr, dwells, events)
     for e in tr.drawer_events:
         events.append(DrawerAction(e.op, e.start, e.end, abs(e.after - e.before)))
     # put-downs are confirmed reliably, pick-ups less so (a brief occlusion can look like one):
@@ -359,6 +343,115 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
         start = max(last.settle, last.place) + 1
         place = max(start, _release_at(tr, dwells, start, ev.dst))
         out.extend([put, Move(ev.obj, start, start, place, max(place, ev.settle), None, ev.dst)])
+    return out
+
+
+def _tip_near(tr: Tracking, frame: int) -> tuple[float, float] | None:
+    """The hand's lowest point at the analysed frame nearest ``frame`` (None: hand not seen)."""
+    i = int(np.argmin(np.abs(np.asarray(tr.frames) - frame)))
+    x, y = tr.hand_tip[i]
+    return None if math.isnan(x) else (float(x), float(y))
+
+
+def _held_offset(tr: Tracking, ev: Move) -> tuple[float, float]:
+    """Where the object stands relative to the hand's lowest point when the hand is at it: the
+    mean over this move's pick-up and put-down (what is seen of the hand differs with the side
+    it comes from, so one of them alone is biased)."""
+    pairs: list[tuple[float, float]] = []
+    for frame, rest in ((ev.grasp, ev.src), (ev.place, ev.dst)):
+        tip = _tip_near(tr, frame)
+        if rest is not None and tip is not None:
+            pairs.append((rest.blob.cx - tip[0], rest.blob.cy - tip[1]))
+    if not pairs:
+        return 0.0, 0.0
+    return float(np.mean([p[0] for p in pairs])), float(np.mean([p[1] for p in pairs]))
+
+
+def _moved_blob(b: Blob, cx: float, cy: float) -> Blob:
+    """``b``'s silhouette moved so that its centre is at (cx, cy)."""
+    dx, dy = round(cx - b.cx), round(cy - b.cy)
+    return replace(b, x0=b.x0 + dx, y0=b.y0 + dy, cx=b.cx + dx, cy=b.cy + dy)
+
+
+def _took_at(tr: Tracking, dwells: list[int], moves: list[Event], ev: Move) -> int | None:
+    """When the hand took ``ev``'s object: its last dwell where the object stood, after the
+    previous put-down and before the object's place was seen empty (an arm reaching past can
+    hide the emptied place for long), or the move's own pick-up if the hand was at the object
+    then; None when the hand was never seen at it."""
+    assert ev.src is not None
+    prev = max(
+        (m.place for m in moves if isinstance(m, Move) and m is not ev and m.place < ev.lift),
+        default=-1,
+    )
+    at = [
+        tr.frames[i]
+        for i in dwells
+        if prev < tr.frames[i] <= ev.lift
+        and _at_pick(float(tr.hand_tip[i, 0]), float(tr.hand_tip[i, 1]), ev.src.blob)
+    ]
+    if at:
+        return at[-1]
+    took = _tip_near(tr, ev.grasp)
+    return ev.grasp if took is not None and _near(*took, ev.src.blob) else None
+
+
+def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Event]:
+    """A move during which the hand, away from where the object was picked and where it came to
+    rest, stood still for :data:`PUT_DOWN_STOP_S` or longer is two moves: the object was put
+    down there (hidden under the hand) and picked up again.  Where it stood is the hand's place
+    during the stop plus the object's offset from the hand at this move's pick-up and put-down;
+    over a container it went into the container."""
+    stops = hand.stops(tr.hand_tip, tr.frames, tr.fps, max(tr.size), PUT_DOWN_STOP_S)
+    if not stops:
+        return moves
+    out: list[Event] = []
+    for ev in moves:
+        if not isinstance(ev, Move) or ev.src is None or ev.dst is None:
+            out.append(ev)
+            continue
+        begin = _took_at(tr, dwells, moves, ev)
+        if begin is None:
+            out.append(ev)  # the hand was not seen taking it: no carry to split
+            continue
+        found: tuple[int, int, float, float] | None = None
+        for i, j in stops:
+            f0, f1 = tr.frames[i], tr.frames[j]
+            if not (begin < f0 and f1 < ev.place):
+                continue
+            tips = tr.hand_tip[i : j + 1]
+            x, y = (float(v) for v in np.nanmedian(tips, axis=0))
+            if _at_pick(x, y, ev.src.blob) or _near(x, y, ev.dst.blob):
+                continue
+            if any(
+                isinstance(m, Move) and m is not ev and m.obj != ev.obj and f0 <= m.place <= f1
+                for m in moves
+            ):
+                continue  # the hand put something else down meanwhile
+            found = (f0, f1, x, y)
+            break
+        if found is None:
+            out.append(ev)
+            continue
+        f0, f1, x, y = found
+        mid = (f0 + f1) // 2
+        hide = _hiding_place(tr, ev.obj, x, y, mid)
+        grasp, lift = min(ev.grasp, begin), min(ev.lift, f0)
+        if hide is not None and hide[1] == "into":
+            first = Move(ev.obj, grasp, lift, f0, mid, ev.src, None, hide[0])
+            where = f"into the {hide[0]}"
+            back: Rest | None = None
+        else:
+            ox, oy = _held_offset(tr, ev)
+            blob = _moved_blob(ev.dst.blob, x + ox, y + oy)
+            back = Rest(ev.obj, f0, mid, blob, blob, "under-hand", end=f1)
+            first = Move(ev.obj, grasp, lift, f0, mid, ev.src, back)
+            where = f"at ({blob.cx:.0f}, {blob.cy:.0f})"
+        first.notes.append(
+            f"the hand stood still {(f1 - f0) / tr.fps:.1f} s (frames {f0}-{f1}) on the way, away "
+            f"from where the {ev.obj} was picked and where it came to rest: put down {where} "
+            "under the hand and picked up again"
+        )
+        out.extend([first, Move(ev.obj, f1, f1, ev.place, ev.settle, back, ev.dst)])
     return out
 
 

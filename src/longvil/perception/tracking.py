@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception import hand
 from longvil.perception.detect import Detection, detect_objects
 from longvil.perception.objects import Appearance, appearances_for, hue_distance, learn
 from longvil.perception.segment import (
@@ -70,7 +71,7 @@ class Rest:
     confirmed: int  # video frame it was confirmed here (the hand away)
     blob: Blob  # its footprint, refreshed while it is visible (camera drift)
     first: Blob  # its footprint when confirmed
-    origin: str  # initial | placed | moved-nearby | rode-drawer | late
+    origin: str  # initial | placed | moved-nearby | rode-drawer | late (| under-hand: events)
     end: int | None = None  # last video frame seen here; None = still here
     touched_since: int | None = None  # first frame of the hand's current contact
 
@@ -92,10 +93,11 @@ class DrawerReading:
 @dataclass
 class DrawerEvent:
     op: Literal["open", "close"]
-    start: int  # last frame of the rest before
-    end: int  # first frame of the rest after
+    start: int  # last frame of the rest before (or the hand's first stop of its pull)
+    end: int  # first frame of the rest after (or the hand's stop at the end of its pull)
     before: float
     after: float
+    timed_by: Literal["tray", "hand"] = "tray"
 
 
 @dataclass
@@ -228,6 +230,25 @@ class Tracking:
             "drawer_open_at_start": self.drawer_open_at_start,
             "notes": list(self.notes),
         }
+
+
+def timed_by_hand(tr: Tracking) -> list[DrawerEvent]:
+    """The drawer events, each timed by the hand's pull (push) of the tray where the hand shows
+    one between the tray's rests (:func:`longvil.perception.hand.tray_pull`).  The tray is often
+    out of sight from before the drawer action until after the next put-down (the arm reaching
+    past it), and the put-down would seem to come first.  Applying it twice changes nothing."""
+    box = tr.drawer_boxes.get("closed") or tr.drawer_boxes.get("open")
+    if box is None or not tr.drawer_events:
+        return list(tr.drawer_events)
+    idx = hand.dwells(tr.hand_tip, tr.frames, tr.fps)
+    out: list[DrawerEvent] = []
+    for e in tr.drawer_events:
+        travel = abs(e.after - e.before)
+        pull = hand.tray_pull(
+            tr.hand_tip, tr.frames, idx, (box[0], box[2]), e.op, travel, e.start, e.end
+        )
+        out.append(e if pull is None else replace(e, start=pull[0], end=pull[1], timed_by="hand"))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -470,13 +491,17 @@ class Tracker:
                 for t, ob, gm in present:
                     if t is tr or t.rest is None or t.rest.start >= start:
                         continue
-                    x0, y0 = max(b.x0, ob.x0), max(b.y0, ob.y0)
-                    x1, y1 = min(b.x1, ob.x1), min(b.y1, ob.y1)
-                    if x0 >= x1 or y0 >= y1:
-                        continue
-                    under[y0 - b.y0 : y1 - b.y0, x0 - b.x0 : x1 - b.x0] |= (
-                        ob.mask[y0 - ob.y0 : y1 - ob.y0, x0 - ob.x0 : x1 - ob.x0] & gm[y0:y1, x0:x1]
-                    )
+                    # its silhouette now and when it was confirmed: what stood on it hid part
+                    # of it meanwhile, and its footprint followed what was left to see
+                    for fb in (ob, t.rest.first):
+                        x0, y0 = max(b.x0, fb.x0), max(b.y0, fb.y0)
+                        x1, y1 = min(b.x1, fb.x1), min(b.y1, fb.y1)
+                        if x0 >= x1 or y0 >= y1:
+                            continue
+                        under[y0 - b.y0 : y1 - b.y0, x0 - b.x0 : x1 - b.x0] |= (
+                            fb.mask[y0 - fb.y0 : y1 - fb.y0, x0 - fb.x0 : x1 - fb.x0]
+                            & gm[y0:y1, x0:x1]
+                        )
                 if under.any():
                     empty = bare.copy()
                     empty[b.y0 : b.y1, b.x0 : b.x1] |= under
@@ -889,7 +914,7 @@ class Tracker:
                     round(closed_bottom) + 1,
                 )
         h, w = self.shape
-        return Tracking(
+        tr = Tracking(
             self.objects,
             self.fps,
             self.frame_count,
@@ -911,6 +936,8 @@ class Tracker:
             self.init_frame,
             list(self.notes),
         )
+        tr.drawer_events = timed_by_hand(tr)
+        return tr
 
 
 def _grow(b: Blob, gmask: Mask, taken: Mask) -> Blob | None:
