@@ -276,9 +276,19 @@ def horizontal_candidates(
     return out
 
 
+#: A stacked object's silhouette bottom is seen on or behind its base's (on the table plane it
+#: lies up to 5 cm behind, at most 2.4 cm in front, over the development seeds); one more than
+#: this in front of a block stands on the table in front of it, however near.
+TOP_FRONT_MAX = 0.04
+
+
 def _stands_on(tr: Tracking, c: Candidate) -> bool:
-    """Too close to a block to stand beside it: it stands on it."""
-    return tr.appearances[c.name].kind is ObjectKind.BLOCK and c.distance_m < TOP_NEAR
+    """Too close to a block to stand beside it, and not in front of it: it stands on it."""
+    return (
+        tr.appearances[c.name].kind is ObjectKind.BLOCK
+        and c.distance_m < TOP_NEAR
+        and c.dy_m <= TOP_FRONT_MAX
+    )
 
 
 #: Two references this close in distance (ratio) are a tie, broken by the axis margin when
