@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,10 +20,12 @@ def _frames(n: int) -> list[int]:
     return [STEP * i for i in range(n)]
 
 
-def _path(*legs: tuple[tuple[float, float], tuple[float, float], int]) -> np.ndarray:
+def _path(
+    *legs: tuple[tuple[float, float], tuple[float, float], int],
+) -> npt.NDArray[np.float64]:
     """Straight legs (start, end, analysed frames), end to end."""
     out = [np.linspace(a, b, n, endpoint=False) for a, b, n in legs]
-    return np.concatenate(out).astype(np.float64)
+    return np.asarray(np.concatenate(out), dtype=np.float64)
 
 
 def test_a_hand_standing_still_for_a_second_is_one_stop() -> None:
@@ -78,7 +81,7 @@ def test_stops_are_ordered_disjoint_long_and_tight(
         assert float(np.max(np.hypot(*(w - w.mean(axis=0)).T))) <= radius + 1e-9
 
 
-def _pull_tips(dy: float) -> tuple[np.ndarray, list[int]]:
+def _pull_tips(dy: float) -> tuple[npt.NDArray[np.float64], list[int]]:
     """The hand stops at the handle (x 120, y 70), pulls by ``dy`` and stops again, then goes
     to (300, 200); returns the tips and their dwell indices."""
     tips = _path(

@@ -15,7 +15,7 @@ from pydantic import BaseModel
 
 from longvil.agent.parse import Label
 from longvil.agent.registry import REGISTRY
-from longvil.agent.roles import PlanFlag, Scene, SpatialItem, TemporalItem
+from longvil.agent.roles import PlanFlag, Scene, SpatialItem, SpatialVerdict, TemporalItem
 from longvil.cli import main
 from longvil.domain import Action, PlanStep, Relation
 from longvil.program.compile import actions_of_text
@@ -161,6 +161,33 @@ def test_correct_plan_takes_the_evidence(scene: Scene) -> None:
         scene, plan, [PlanFlag(2, plan[1], "", plan[1].frames, spatial=None)]
     )
     assert keep.corrections == {}
+
+
+def test_correct_plan_keeps_a_step_measured_more_clearly_than_the_doubt(scene: Scene) -> None:
+    """A spatial check that reads another relation, less clearly than GetPlan's own measurement
+    at the put-down, does not rewrite the step (a reference moved by the next step, measured
+    late, once "corrected" a right step)."""
+    proposal = vision.VisionGetPlan().get_plan(scene, [0, 43, 75, 138, 169, 224, 255, 311])
+    second = proposal.steps[1]  # the prism left of the cuboid: measured with margin 0.62
+    assert second.step is not None
+    acts = second.step.atomic()
+    own = vision.analysis_of(scene).planned[1].judgement
+    assert own is not None and 0.3 < own.margin < 0.9
+    other = Relation.BEHIND if acts[-1].rel is not Relation.BEHIND else Relation.FRONT
+    plan = [p.step for p in proposal.steps]
+
+    def flagged(margin: float) -> PlanFlag:
+        doubt = SpatialVerdict(2, other, str(acts[0].obj), str(acts[-1].obj), "", (), margin)
+        assert second.step is not None
+        return PlanFlag(2, second.step, second.source, second.step.frames, spatial=doubt)
+
+    res = vision.VisionCorrectPlan().correct(scene, plan, [flagged(own.margin - 0.2)])
+    assert res.corrections == {}
+    assert "less clear" in res.evidence.data["2"]
+    # the same reading, clearer than GetPlan's, is taken
+    taken = vision.VisionCorrectPlan().correct(scene, plan, [flagged(own.margin + 0.2)])
+    step = taken.corrections[2].step
+    assert step is not None and step.atomic()[-1].rel is other
 
 
 # --------------------------------------------------------------------------------------------

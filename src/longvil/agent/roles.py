@@ -137,6 +137,7 @@ class SpatialVerdict:
     reference: str | None
     explanation: str = ""
     problems: tuple[str, ...] = ()
+    margin: float | None = None  # how clear the relation is (0-1), where the backend measures it
 
 
 @dataclass(frozen=True)

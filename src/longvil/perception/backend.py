@@ -249,9 +249,11 @@ class VisionTemporalVerify:
 # SpatialVerify
 
 
-def _blob_near(a: SceneAnalysis, obj: str, frame: int) -> tuple[Blob, int] | None:
+def _blob_near(a: SceneAnalysis, obj: str, frame: int, since: int) -> tuple[Blob, int] | None:
     """Where ``obj`` rests at ``frame`` — or, if it is still being put down, where it first rests
-    within a second after it."""
+    within a second after it — and the frame to measure it on: when it was put down there, if
+    that was after ``since`` (the step's first frame), so that a reference the next step moves
+    is measured where it stood at the put-down."""
     tr = a.tracking
     if obj not in tr.tracks:
         return None
@@ -260,14 +262,14 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int) -> tuple[Blob, int] | Non
         if isinstance(e, Move) and e.obj == obj and e.dst is not None:
             d = e.dst
             if d.origin == "under-hand" and d.start <= frame <= (d.end or d.start):
-                return d.blob, frame
+                return d.blob, max(since, d.start)
     r = tr.rest_at(obj, frame)
     if r is not None:
-        return r.blob, frame
+        return r.blob, min(frame, max(since, r.start))
     soon = frame + round(tr.fps)
     for r in tr.tracks[obj].rests:
         if frame <= r.start <= soon:
-            return r.blob, max(frame, r.confirmed)
+            return r.blob, r.start
     return None
 
 
@@ -304,7 +306,8 @@ class VisionSpatialVerify:
 
     def _one(self, a: SceneAnalysis, item: SpatialItem) -> tuple[SpatialVerdict, dict[str, Any]]:
         obj, ref = item.obj, item.reference
-        seen = _blob_near(a, obj, item.frame)
+        since = min(item.step.frames) if item.step.frames else item.frame
+        seen = _blob_near(a, obj, item.frame, since)
         if seen is None:
             inside = _vanished_into(a, obj, item.frame)
             if inside is not None:
@@ -330,7 +333,8 @@ class VisionSpatialVerify:
             return SpatialVerdict(item.number, None, obj, ref, problems=problems), data
         text = f"the {obj} is {j.relation.prose} the {ref} (margin {j.margin:.2f}, frame {frame})"
         problems = () if j.margin >= MIN_MARGIN else (f"uncertain: margin {j.margin:.2f}",)
-        return SpatialVerdict(item.number, j.relation, obj, ref, text, problems), data
+        verdict = SpatialVerdict(item.number, j.relation, obj, ref, text, problems, j.margin)
+        return verdict, data
 
 
 # --------------------------------------------------------------------------------------------
@@ -372,6 +376,20 @@ class VisionCorrectPlan:
             return None, "the spatial check gives no clear other relation: kept"
         if s.reference != acts[-1].obj or s.subject != acts[0].obj:
             return None, "the spatial check answered for another pair: kept"
+        planned = a.planned[flag.number - 1] if 0 < flag.number <= len(a.planned) else None
+        own = planned.judgement if planned is not None else None
+        if (
+            planned is not None
+            and own is not None
+            and s.margin is not None
+            and _source(planned) == flag.source
+            and own.reference == s.reference
+            and s.margin <= own.margin
+        ):
+            return None, (
+                f"the spatial check (margin {s.margin:.2f}) is less clear than the plan's own "
+                f"measurement at the put-down (margin {own.margin:.2f}): kept"
+            )
         new = PlanStep.pick_place(
             str(acts[0].obj),
             str(acts[-1].obj),
