@@ -414,14 +414,19 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
             out.append(ev)  # the hand was not seen taking it: no carry to split
             continue
         found: tuple[int, int, float, float] | None = None
+        end = max(ev.place, ev.dst.start)
         for i, j in stops:
             f0, f1 = tr.frames[i], tr.frames[j]
-            if not (begin < f0 and f1 < ev.place):
+            if not (begin < f0 and f1 < end):
                 continue
             tips = tr.hand_tip[i : j + 1]
             x, y = (float(v) for v in np.nanmedian(tips, axis=0))
-            if _at_pick(x, y, ev.src.blob) or _near(x, y, ev.dst.blob):
+            if _at_pick(x, y, ev.src.blob):
                 continue
+            if _near(x, y, ev.dst.blob) and not (
+                _behind_box(tr, ev.obj, x, y, f0) and _put_down_later(tr, dwells, f1, x, y, ev.dst)
+            ):
+                continue  # the put-down itself (unless behind the box, then into it)
             if any(
                 isinstance(m, Move) and m is not ev and m.obj != ev.obj and f0 <= m.place <= f1
                 for m in moves
@@ -436,9 +441,9 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
         mid = (f0 + f1) // 2
         hide = _hiding_place(tr, ev.obj, x, y, mid)
         grasp, lift = min(ev.grasp, begin), min(ev.lift, f0)
-        if hide is not None and hide[1] == "into":
-            first = Move(ev.obj, grasp, lift, f0, mid, ev.src, None, hide[0])
-            where = f"into the {hide[0]}"
+        if hide is not None:
+            first = Move(ev.obj, grasp, lift, f0, mid, ev.src, None, *hide)
+            where = f"{hide[1]} the {hide[0]}"
             back: Rest | None = None
         else:
             ox, oy = _held_offset(tr, ev)
@@ -451,8 +456,35 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
             f"from where the {ev.obj} was picked and where it came to rest: put down {where} "
             "under the hand and picked up again"
         )
-        out.extend([first, Move(ev.obj, f1, f1, ev.place, ev.settle, back, ev.dst)])
+        place = max(f1, _release_at(tr, dwells, f1, ev.dst))
+        out.extend([first, Move(ev.obj, f1, f1, place, max(place, ev.settle), back, ev.dst)])
     return out
+
+
+def _behind_box(tr: Tracking, obj: str, x: float, y: float, frame: int) -> bool:
+    hide = _hiding_place(tr, obj, x, y, frame)
+    return hide is not None and hide[1] == "behind"
+
+
+def _put_down_later(
+    tr: Tracking, dwells: list[int], after: int, x: float, y: float, dst: Rest
+) -> bool:
+    """Did the hand, after standing at (x, y) near where the object came to rest, dwell again
+    closer to that place (before the object was confirmed there) — so that (x, y) was another
+    place (behind the box, next to where it ended)?"""
+    apart = 2 * hand.STOP_RADIUS * max(tr.size)
+    here = math.hypot(x - dst.blob.cx, y - dst.blob.cy)
+    for i in dwells:
+        f = tr.frames[i]
+        if not after < f <= dst.confirmed:
+            continue
+        tx, ty = (float(v) for v in tr.hand_tip[i])
+        if (
+            math.hypot(tx - x, ty - y) > apart
+            and math.hypot(tx - dst.blob.cx, ty - dst.blob.cy) < here
+        ):
+            return True
+    return False
 
 
 def moved_between(tr: Tracking, start: int, end: int) -> dict[str, float]:
