@@ -428,10 +428,10 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
             ):
                 continue  # the put-down itself (unless behind the box, then into it)
             if any(
-                isinstance(m, Move) and m is not ev and m.obj != ev.obj and f0 <= m.place <= f1
+                isinstance(m, Move) and m.obj != ev.obj and m.grasp <= f1 and m.place >= begin
                 for m in moves
-            ):
-                continue  # the hand put something else down meanwhile
+            ) or any(d.start <= f1 and d.end >= begin for d in tr.drawer_events):
+                continue  # the hand handled something else meanwhile: not one carry
             found = (f0, f1, x, y)
             break
         if found is None:
