@@ -251,18 +251,19 @@ class VisionTemporalVerify:
 
 def _blob_near(a: SceneAnalysis, obj: str, frame: int, since: int) -> tuple[Blob, int] | None:
     """Where ``obj`` rests at ``frame`` — or, if it is still being put down, where it first rests
-    within a second after it — and the frame to measure it on: when it was put down there, if
-    that was after ``since`` (the step's first frame), so that a reference the next step moves
-    is measured where it stood at the put-down."""
+    within a second after it — and the frame to measure it on: its put-down, if that was after
+    ``since`` (the step's first frame), so that a reference the next step moves is measured
+    where it stood then, and a drawer closed over the object afterwards is still open."""
     tr = a.tracking
     if obj not in tr.tracks:
         return None
-    for p in a.planned:  # a place only the hand's stop shows (events._split_stops)
+    for p in a.planned:
+        # the analysis saw it put down within the step: measure there (the place may be seen
+        # only later, or never — under the hand, or in a drawer that closed over it)
         e = p.event
         if isinstance(e, Move) and e.obj == obj and e.dst is not None:
-            d = e.dst
-            if d.origin == "under-hand" and d.start <= frame <= (d.end or d.start):
-                return d.blob, max(since, d.start)
+            if since <= e.place <= frame:
+                return e.dst.blob, e.place
     r = tr.rest_at(obj, frame)
     if r is not None:
         return r.blob, min(frame, max(since, r.start))
