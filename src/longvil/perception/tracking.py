@@ -233,10 +233,11 @@ class Tracking:
 
 
 def timed_by_hand(tr: Tracking) -> list[DrawerEvent]:
-    """The drawer events, each timed by the hand's pull (push) of the tray where the hand shows
-    one between the tray's rests (:func:`longvil.perception.hand.tray_pull`).  The tray is often
-    out of sight from before the drawer action until after the next put-down (the arm reaching
-    past it), and the put-down would seem to come first.  Applying it twice changes nothing."""
+    """The drawer events, each ended by the hand's pull (push) of the tray where the hand shows
+    one between the tray's rests that ends before the tray was seen moved
+    (:func:`longvil.perception.hand.tray_pull`).  The tray is often out of sight from before the
+    drawer action until after the next put-down (the arm reaching past it), and the put-down
+    would seem to come first.  Applying it twice changes nothing."""
     box = tr.drawer_boxes.get("closed") or tr.drawer_boxes.get("open")
     if box is None or not tr.drawer_events:
         return list(tr.drawer_events)
@@ -247,7 +248,10 @@ def timed_by_hand(tr: Tracking) -> list[DrawerEvent]:
         pull = hand.tray_pull(
             tr.hand_tip, tr.frames, idx, (box[0], box[2]), e.op, travel, e.start, e.end
         )
-        out.append(e if pull is None else replace(e, start=pull[0], end=pull[1], timed_by="hand"))
+        if pull is None or pull[1] >= e.end:
+            out.append(e)  # no pull, or the tray was seen moved first
+            continue
+        out.append(replace(e, start=max(e.start, pull[0]), end=pull[1], timed_by="hand"))
     return out
 
 
