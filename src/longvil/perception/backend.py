@@ -261,9 +261,8 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int, since: int) -> tuple[Blob
         # the analysis saw it put down within the step: measure there (the place may be seen
         # only later, or never — under the hand, or in a drawer that closed over it)
         e = p.event
-        if isinstance(e, Move) and e.obj == obj and e.dst is not None:
-            if since <= e.place <= frame:
-                return e.dst.blob, e.place
+        if isinstance(e, Move) and e.obj == obj and e.dst is not None and since <= e.place <= frame:
+            return e.dst.blob, e.place
     r = tr.rest_at(obj, frame)
     if r is not None:
         return r.blob, min(frame, max(since, r.start))

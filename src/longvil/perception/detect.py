@@ -37,6 +37,8 @@ from longvil.perception.table import TablePlane
 
 #: Cost above which an object is left unassigned rather than matched to a poor blob.
 MAX_COST = 4.0
+#: the same for white objects (no hue to match: their shape and size alone carry the cost)
+WHITE_MAX_COST = 1.5 * MAX_COST
 #: a white object found only by the top-hat must fit its size and shape this well (the cloth's
 #: own white patches fit a bowl's size at some place and distance, but poorly)
 TOPHAT_MAX_COST = 2.5
@@ -199,10 +201,9 @@ def detect_objects(
         cand_pixels = [pixels[(color, j)] for j in range(len(cands))]
         cost = _assignment_costs(apps, names, cands, cand_pixels, unit_plane)
         rows, cols = linear_sum_assignment(cost)
-        limit = MAX_COST * 1.5
         white = apps[names[0]].hue is None
         if white and (
-            not cands or any(cost[i, j] > limit for i, j in zip(rows, cols, strict=True))
+            not cands or any(cost[i, j] > WHITE_MAX_COST for i, j in zip(rows, cols, strict=True))
         ):
             # a white object lost in a white patch of the cloth: the top-hat's regions instead
             hat = sorted(
@@ -222,7 +223,7 @@ def detect_objects(
         for i, j in zip(rows, cols, strict=True):
             name = names[int(i)]
             c = float(cost[i, j])
-            if c > MAX_COST * (1.5 if apps[name].hue is None else 1.0):
+            if c > (WHITE_MAX_COST if apps[name].hue is None else MAX_COST):
                 notes.append(f"{name}: best {color} region fits poorly (cost {c:.1f}); not placed")
                 continue
             b = cands[int(j)]
