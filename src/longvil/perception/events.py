@@ -22,6 +22,9 @@ from longvil.perception import hand
 from longvil.perception.segment import Blob
 from longvil.perception.tracking import Rest, Tracking
 
+#: how an object the hand let go of is hidden by a container: inside it, or behind its wall
+Hidden = Literal["into", "behind"]
+
 
 @dataclass
 class Move:
@@ -33,7 +36,7 @@ class Move:
     src: Rest | None
     dst: Rest | None  # None: never seen again at rest (see ``hidden_in``)
     hidden_in: str | None = None  # container it vanished into (or behind), judged from the hand
-    hidden_relation: Literal["into", "behind"] = "into"
+    hidden_relation: Hidden = "into"
     release_xy: tuple[float, float] | None = None  # where the hand let go (analysed pixels)
     notes: list[str] = field(default_factory=list)
 
@@ -141,7 +144,7 @@ BEHIND_BOX_TIP = 0.1
 
 def _hiding_place(
     tr: Tracking, obj: str, x: float, y: float, frame: int
-) -> tuple[str, Literal["into", "behind"]] | None:
+) -> tuple[str, Hidden] | None:
     """Where ``obj``, let go of by the hand at pixel (x, y), hid: in a container, or behind a
     box's far wall — unless it has the box's colour, which hides it inside the box too."""
     name = _container_at(tr, x, y, frame)
@@ -313,7 +316,7 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
             continue
         first = min(inner, key=lambda m: m.grasp)
         last = max(inner, key=lambda m: m.place)
-        stop: tuple[int, tuple[str, Literal["into", "behind"]]] | None = None
+        stop: tuple[int, tuple[str, Hidden]] | None = None
         for i in dwells:
             f = tr.frames[i]
             if ev.lift < f < first.grasp:
@@ -413,7 +416,7 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
         if begin is None:
             out.append(ev)  # the hand was not seen taking it: no carry to split
             continue
-        found: tuple[int, int, float, float] | None = None
+        found: tuple[int, int, float, float, tuple[str, Hidden] | None] | None = None
         end = max(ev.place, ev.dst.start)
         for i, j in stops:
             f0, f1 = tr.frames[i], tr.frames[j]
@@ -423,8 +426,12 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
             x, y = (float(v) for v in np.nanmedian(tips, axis=0))
             if _at_pick(x, y, ev.src.blob):
                 continue
+            # (no drawer action overlaps an accepted stop, so the drawer's state is the same
+            # over the whole stop)
+            hide = _hiding_place(tr, ev.obj, x, y, f0)
+            behind = hide is not None and hide[1] == "behind"
             if _near(x, y, ev.dst.blob) and not (
-                _behind_box(tr, ev.obj, x, y, f0) and _put_down_later(tr, dwells, f1, x, y, ev.dst)
+                behind and _put_down_later(tr, dwells, f1, x, y, ev.dst)
             ):
                 continue  # the put-down itself (unless behind the box, then into it)
             if any(
@@ -432,14 +439,13 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
                 for m in moves
             ) or any(d.start <= f1 and d.end >= begin for d in tr.drawer_events):
                 continue  # the hand handled something else meanwhile: not one carry
-            found = (f0, f1, x, y)
+            found = (f0, f1, x, y, hide)
             break
         if found is None:
             out.append(ev)
             continue
-        f0, f1, x, y = found
+        f0, f1, x, y, hide = found
         mid = (f0 + f1) // 2
-        hide = _hiding_place(tr, ev.obj, x, y, mid)
         grasp, lift = min(ev.grasp, begin), min(ev.lift, f0)
         if hide is not None:
             first = Move(ev.obj, grasp, lift, f0, mid, ev.src, None, *hide)
@@ -459,11 +465,6 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
         place = max(f1, _release_at(tr, dwells, f1, ev.dst))
         out.extend([first, Move(ev.obj, f1, f1, place, max(place, ev.settle), back, ev.dst)])
     return out
-
-
-def _behind_box(tr: Tracking, obj: str, x: float, y: float, frame: int) -> bool:
-    hide = _hiding_place(tr, obj, x, y, frame)
-    return hide is not None and hide[1] == "behind"
 
 
 def _put_down_later(

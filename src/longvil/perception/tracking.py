@@ -623,15 +623,15 @@ class Tracker:
         """Of its colour, what stood next to where an object just left may be that object, put
         down so near that its old place still looked taken (what no footprint explained while
         nothing of the colour was away was learned as clutter): it is clutter no more."""
-        for g in self.group_list:
-            if g.key != tr.group or g.clutter is None:
-                continue
-            pad = max(b.width, b.height)
-            h, w = self.shape
-            y0, y1 = max(0, b.y0 - pad), min(h, b.y1 + pad)
-            x0, x1 = max(0, b.x0 - pad), min(w, b.x1 + pad)
-            g.clutter = g.clutter.copy()
-            g.clutter[y0:y1, x0:x1] = False
+        g = self.groups.get(tr.group)
+        if g is None or g.clutter is None:
+            return
+        pad = max(b.width, b.height)
+        h, w = self.shape
+        y0, y1 = max(0, b.y0 - pad), min(h, b.y1 + pad)
+        x0, x1 = max(0, b.x0 - pad), min(w, b.x1 + pad)
+        g.clutter = g.clutter.copy()
+        g.clutter[y0:y1, x0:x1] = False
 
     def _depart(self, tr: ObjectTrack, frame: int) -> None:
         rest = tr.rest
