@@ -158,3 +158,75 @@ def test_an_object_taken_off_another_is_gone_when_the_one_below_shows() -> None:
         "pick('purple triangularprism')",
         "place('blue box','into')",
     ]
+
+
+def test_an_object_put_down_so_near_that_its_places_overlap_moved() -> None:
+    """The orange cube is put left of the hexagonal prism, so near where it stood that a quarter
+    of its old place still shows orange: neither gone nor still there, until the orange beside
+    it is found shifted by more than its size allows.  (Frames 290-419 of seed 7373's
+    level3_10_blockmanipulation_1, complex.)"""
+    objects = (
+        "blue hexagonalprism",
+        "green cuboid",
+        "red cylinder",
+        "purple triangularprism",
+        "orange cube",
+    )
+    a = _analyse(SYNTH / "moved_nearby_complex.mp4", objects)
+    assert _steps(a) == ["pick('orange cube')", "place('blue hexagonalprism','left')"]
+    move = a.planned[0].event
+    assert isinstance(move, Move) and move.dst is not None
+    assert move.dst.origin == "moved-nearby"
+
+
+def test_an_object_clear_above_a_block_in_the_picture_stands_behind_it() -> None:
+    """The red cylinder put 10 cm behind the green cuboid measures only 6.4 cm from it on the
+    table plane (less than *top* by distance allows), but its silhouette ends well above the
+    cuboid's, with table between: behind, not on top.  The purple prism later put on the cuboid
+    is on top.  (Seed 7373's level3_12_blockmanipulation_2, clean, whole video.)"""
+    objects = ("orange cube", "purple triangularprism", "red cylinder", "green cuboid")
+    a = _analyse(SYNTH / "behind_not_on_top_clean.mp4", objects)
+    assert _steps(a) == [
+        "pick('green cuboid')",
+        "place('red cylinder','right')",
+        "pick('purple triangularprism')",
+        "place('orange cube','front')",
+        "pick('red cylinder')",
+        "place('green cuboid','behind')",
+        "pick('red cylinder')",
+        "place('orange cube','right')",
+        "pick('purple triangularprism')",
+        "place('green cuboid','top')",
+        "pick('orange cube')",
+        "place('red cylinder','right')",
+    ]
+
+
+def test_same_coloured_objects_handled_back_to_back_keep_their_names() -> None:
+    """The corn is put left of the tomato; the hand, taking the banana next, hides the corn and
+    carries the yellow banana past it (one merged yellow blob): the corn was not taken again, it
+    shows up where it was put; and the yellow that shows up where the corn stood since before
+    the banana was taken is not the banana.  (Seed 2027's level3_18_vegetablesorting_1, clean,
+    whole video: the two were swapped from the ninth action on.)"""
+    objects = ("chili", "corn", "tomato", "eggplant", "white bowl", "banana")
+    a = _analyse(SYNTH / "same_colour_handed_back_to_back_clean.mp4", objects)
+    assert _steps(a) == [
+        "pick('tomato')",
+        "place('white bowl','into')",
+        "pick('tomato')",
+        "place('banana','behind')",
+        "pick('chili')",
+        "place('white bowl','into')",
+        "pick('corn')",
+        "place('tomato','left')",
+        "pick('banana')",
+        "place('corn','front')",
+        "pick('chili')",
+        "place('white bowl','front')",
+        "pick('chili')",
+        "place('white bowl','into')",
+        "pick('tomato')",
+        "place('eggplant','front')",
+        "pick('banana')",
+        "place('tomato','left')",
+    ]

@@ -22,6 +22,7 @@ from longvil.perception.objects import (
     learn,
     shape_word,
 )
+from longvil.perception.segment import Blob, blob_of
 from longvil.perception.table import TablePlane, estimate_table_plane
 from longvil.video.io import open_video
 from tests.conftest import FIXTURES, SAMPLE_VIDEO
@@ -119,3 +120,30 @@ def test_tracking_the_real_sample() -> None:
     for m in moves:
         assert m.start <= m.end
     assert all(p.judgement is not None and p.judgement.margin > 0.3 for p in a.planned)
+
+
+def _square(x0: int, y0: int, side: int = 20) -> Blob:
+    b = blob_of(np.ones((side, side), dtype=bool), x0, y0)
+    assert b is not None
+    return b
+
+
+def test_a_place_seen_empty_with_the_hand_away_and_at_once_full_again_is_no_move() -> None:
+    """A flicker of a silhouette (the carrot in the box under complex light) is no move; a
+    departure the hand was at, or an object back only later or elsewhere, is."""
+    from types import SimpleNamespace
+    from typing import cast
+
+    from longvil.perception.events import _flicker
+    from longvil.perception.tracking import Departure, Rest, Tracking
+
+    tr = cast(Tracking, SimpleNamespace(fps=30.0))
+    a = Rest("carrot", 636, 640, _square(100, 100), _square(100, 100), "placed", end=772)
+    back = Rest("carrot", 776, 780, _square(102, 103), _square(102, 103), "placed")
+    assert _flicker(tr, Departure("carrot", 774, 564, a), back)  # touched at its pick-up
+    assert _flicker(tr, Departure("carrot", 774, None, a), back)  # never touched
+    assert not _flicker(tr, Departure("carrot", 774, 770, a), back)  # the hand was at it
+    later = Rest("carrot", 840, 850, _square(102, 103), _square(102, 103), "placed")
+    assert not _flicker(tr, Departure("carrot", 774, 564, a), later)
+    moved = Rest("carrot", 776, 780, _square(125, 100), _square(125, 100), "placed")
+    assert not _flicker(tr, Departure("carrot", 774, 564, a), moved)

@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from longvil.perception import hand
 from longvil.perception.segment import Blob
-from longvil.perception.tracking import Rest, Tracking
+from longvil.perception.tracking import Departure, Rest, Tracking
 
 #: how an object the hand let go of is hidden by a container: inside it, or behind its wall
 Hidden = Literal["into", "behind"]
@@ -194,18 +194,19 @@ CONTAINER_STOP_GAP_S = 0.6
 
 def _container_stop(
     tr: Tracking, dwells: list[int], lift: int, place: int, obj: str
-) -> tuple[int, str] | None:
+) -> tuple[int, tuple[str, Hidden]] | None:
     """A hand dwell over a container well inside a move, where the object was never seen: the
-    object went into the container and was taken out again (seen as one move otherwise)."""
+    object went into the container (or behind the box, where the hand stopped at its top edge)
+    and was taken out again (seen as one move otherwise)."""
     gap = CONTAINER_STOP_GAP_S * tr.fps
     for i in dwells:
         f = tr.frames[i]
         if not (lift + gap < f < place - gap):
             continue
         x, y = tr.hand_tip[i]
-        box = _container_at(tr, float(x), float(y), f)
-        if box is not None and box != obj:
-            return f, box
+        hide = _hiding_place(tr, obj, float(x), float(y), f)
+        if hide is not None and hide[0] != obj:
+            return f, hide
     return None
 
 
@@ -237,17 +238,19 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             if b.origin not in ("placed", "moved-nearby", "placed-retaken"):
                 continue
             dep = next((d for d in tr.departures if d.rest is a), None)
+            if dep is not None and _flicker(tr, dep, b):
+                continue
             lift = dep.frame if dep is not None else (a.end if a.end is not None else b.start)
             grasp = dep.touched if dep is not None and dep.touched is not None else lift
             place = _release_at(tr, dwells, lift, b)
             stop = _container_stop(tr, dwells, lift, place, name)
             if stop is not None:
                 # it was put into a container (whose walls or colour hid it) and taken out again
-                f, box = stop
-                first = Move(name, min(grasp, lift), lift, f, f, a, None, hidden_in=box)
+                f, (box, how) = stop
+                first = Move(name, min(grasp, lift), lift, f, f, a, None, box, how)
                 first.notes.append(
                     f"on its way the hand stopped over the {box} at frame {f}, and it was not "
-                    f"seen until it came out again: put into the {box} and taken out"
+                    f"seen until it came out again: put {how} the {box} and taken out"
                 )
                 events.append(first)
                 events.append(Move(name, f + 1, f + 1, place, b.confirmed, None, b))
@@ -291,6 +294,25 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             ev.lift = max(ev.lift, ev.grasp)
         prev_end = max(prev_end, ev.end)
     return events
+
+
+#: A place seen empty when the hand had not been at the object for this long (s), the object
+#: back at (almost) the same place within :data:`FLICKER_BACK_S`, is a flicker of its
+#: silhouette (a shadow, a lighting change), not a move.
+FLICKER_UNTOUCHED_S = 1.0
+FLICKER_BACK_S = 0.5
+
+
+def _flicker(tr: Tracking, dep: Departure, b: Rest) -> bool:
+    """Was ``dep`` (followed by the rest ``b``) no move: the hand nowhere near, the object back
+    at once where it stood?"""
+    a = dep.rest
+    untouched = dep.touched is None or dep.frame - dep.touched > FLICKER_UNTOUCHED_S * tr.fps
+    back = b.start - dep.frame <= FLICKER_BACK_S * tr.fps
+    near = math.hypot(a.blob.cx - b.blob.cx, a.blob.cy - b.blob.cy) < 0.6 * math.sqrt(
+        max(1, a.blob.area)
+    )
+    return untouched and back and near
 
 
 def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Event]:

@@ -282,13 +282,24 @@ def horizontal_candidates(
 TOP_FRONT_MAX = 0.04
 
 
-def _stands_on(tr: Tracking, c: Candidate) -> bool:
-    """Too close to a block to stand beside it, and not in front of it: it stands on it."""
-    return (
+#: A stacked object's silhouette bottom lies on the block's top face, inside the block's
+#: silhouette or just above it (at most 0.24 of the object's height above its top edge over the
+#: development seeds); one clearly above it, with table between them in the image, stands
+#: behind the block (seen: 0.42-0.55).
+TOP_GAP_MAX = 0.33
+
+
+def _stands_on(tr: Tracking, c: Candidate, b: Blob, frame: int) -> bool:
+    """Too close to a block to stand beside it, neither in front of it nor clearly above its
+    silhouette in the image: it stands on it."""
+    if not (
         tr.appearances[c.name].kind is ObjectKind.BLOCK
         and c.distance_m < TOP_NEAR
         and c.dy_m <= TOP_FRONT_MAX
-    )
+    ):
+        return False
+    rb = _blob_at(tr, c.name, frame)
+    return rb is None or rb.y0 - b.y1 <= TOP_GAP_MAX * b.height
 
 
 #: Two references this close in distance (ratio) are a tie, broken by the axis margin when
@@ -322,7 +333,7 @@ def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgemen
     if not cands:
         return Judgement(obj, frame, None, None, 0.0, "none", [], details)
     first = cands[0]
-    if _stands_on(tr, first):
+    if _stands_on(tr, first, b, frame):
         margin = (TOP_NEAR - first.distance_m) / TOP_NEAR
         return Judgement(obj, frame, Relation.TOP, first.name, margin, "top-near", cands, details)
     rival = _better_aligned(cands)
@@ -358,7 +369,7 @@ def relation_to(tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: 
         details["problem"] = f"the {ref} is not seen at rest"
         return Judgement(obj, frame, None, ref, 0.0, "none", [], details)
     cand = Candidate.between(ref, table_position(tr, obj, b), table_position(tr, ref, rb))
-    if _stands_on(tr, cand) and not world.has_on_top(ref):
+    if _stands_on(tr, cand, b, frame) and not world.has_on_top(ref):
         margin = (TOP_NEAR - cand.distance_m) / TOP_NEAR
         return Judgement(obj, frame, Relation.TOP, ref, margin, "top-near", [cand], details)
     margin = min(1.0, cand.axis_margin / 0.5)

@@ -55,6 +55,18 @@ MIN_VISIBLE = 0.12
 HAND_RADIUS_M = 0.10
 #: fraction of a footprint's visible pixels that must keep the colour for the object to be there
 PRESENT_MATCH = 0.55
+#: How far (in √area) an object's silhouette, next to its place, must have shifted since the
+#: hand touched it to be a move.
+MOVED_SHIFT = 0.45
+#: Clutter learned since the start, at least this fraction of a departed object's area (the
+#: clutter mask is dilated), is no clutter once an object of its colour is away.
+UNCLUTTER_AREA = 0.75
+#: An object judged taken again under the hand within this long (s) of another of its colour
+#: leaving its place, and seen again where it was put, was never taken.
+RETAKE_MATE_S = 1.0
+#: The least time (s) between the hand taking an object from its place and putting it down
+#: elsewhere: an arrival seen sooner after (or before) is another object of its colour.
+MIN_CARRY_S = 0.4
 ABSENT_MATCH = 0.25
 
 
@@ -156,6 +168,7 @@ class Group:
     candidates: list[Candidate] = field(default_factory=list)
     clutter: Mask | None = None
     clutter_seen: Mask | None = None
+    clutter_first: Mask | None = None  # the clutter as first learned (at the start)
 
 
 @dataclass
@@ -522,6 +535,15 @@ class Tracker:
         if self.drawer is not None and self._drawer_cols is not None:
             self._update_drawer(frame, occ, masks.get(self.apps[self.drawer].color))
 
+    def _in_container(self, b: Blob) -> bool:
+        """Does ``b``'s centre lie within a container's silhouette (box, bowl or drawer)?"""
+        for name, t in self.tracks.items():
+            if t.static and t.rests and self.apps[name].shape.container:
+                cb = t.rests[0].blob
+                if cb.x0 <= b.cx <= cb.x1 and cb.y0 <= b.cy <= cb.y1:
+                    return True
+        return False
+
     def _holder(self, tr: ObjectTrack) -> str | None:
         """The colour group of a chromatic container (box, drawer) ``tr`` rests in, if any."""
         rest = tr.rest
@@ -574,12 +596,33 @@ class Tracker:
         tr.absent_run = 0
         if match >= PRESENT_MATCH and not touched:
             self._refresh(tr, rest, frame, gmask, occ)
+        elif (
+            rest.touched_since is not None
+            and not touched
+            and bare >= 0.5
+            and not self._in_container(b)
+        ):
+            # a quarter to a half of its place still shows its colour, the rest bare table, the
+            # hand gone: it may have been put down so near that the two places overlap (not in
+            # a container, where what is put in next hides and jostles it)
+            self._refresh(tr, rest, frame, gmask, occ, nearby_only=True)
         return touched
 
-    def _refresh(self, tr: ObjectTrack, rest: Rest, frame: int, gmask: Mask, occ: Mask) -> None:
-        """Follow slow camera drift, and notice an object put down next to where it stood."""
+    def _refresh(
+        self,
+        tr: ObjectTrack,
+        rest: Rest,
+        frame: int,
+        gmask: Mask,
+        occ: Mask,
+        nearby_only: bool = False,
+    ) -> None:
+        """Follow slow camera drift, and notice an object put down next to where it stood
+        (``nearby_only``: only that, looked for up to one silhouette's size away)."""
         b = rest.blob
         pad = max(4, b.width // 2, b.height // 2)
+        if nearby_only:
+            pad = max(b.width, b.height)
         h, w = self.shape
         x0, y0 = max(0, b.x0 - pad), max(0, b.y0 - pad)
         x1, y1 = min(w, b.x1 + pad), min(h, b.y1 + pad)
@@ -610,19 +653,24 @@ class Tracker:
         touched_since = rest.touched_since
         rest.touched_since = None
         shift = math.hypot(nb.cx - b.cx, nb.cy - b.cy)
-        if touched_since is not None and shift > 0.45 * math.sqrt(max(1, b.area)):
+        if touched_since is not None and shift > MOVED_SHIFT * math.sqrt(max(1, b.area)):
             # picked and put down so near that the footprints overlap
             rest.end = self.frames[-2] if len(self.frames) > 1 else frame
             dep = Departure(tr.name, touched_since, touched_since, rest)
             self.departures.append(dep)
             tr.rests.append(Rest(tr.name, touched_since, frame, nb, nb, "moved-nearby"))
             return
+        if nearby_only:
+            rest.touched_since = touched_since
+            return
         rest.blob = nb
 
     def _unclutter(self, tr: ObjectTrack, b: Blob) -> None:
-        """Of its colour, what stood next to where an object just left may be that object, put
-        down so near that its old place still looked taken (what no footprint explained while
-        nothing of the colour was away was learned as clutter): it is clutter no more."""
+        """Of its colour, what stood next to where an object just left — or, anywhere, showed up
+        since the start the size of the object — may be that object, put down so near that its
+        old place still looked taken or while the arm hid its old place (what no footprint
+        explained while nothing of the colour was away was learned as clutter): it is clutter
+        no more."""
         g = self.groups.get(tr.group)
         if g is None or g.clutter is None:
             return
@@ -632,6 +680,20 @@ class Tracker:
         x0, x1 = max(0, b.x0 - pad), min(w, b.x1 + pad)
         g.clutter = g.clutter.copy()
         g.clutter[y0:y1, x0:x1] = False
+        area = self.apps[tr.name].area
+        if g.clutter_first is None or not area:
+            return
+        # an object's worth of its colour that showed up unexplained since the start, away from
+        # the others of its colour, may be this object, put down while its old place still
+        # looked taken (the arm hid it)
+        others = [
+            t.rest.blob
+            for n in g.members
+            if n != tr.name and (t := self.tracks[n]).rest is not None
+        ]
+        for c in blobs(g.clutter & ~g.clutter_first, int(UNCLUTTER_AREA * area)):
+            if not any(_adjoins(c, o) for o in others):
+                g.clutter[c.y0 : c.y1, c.x0 : c.x1] &= ~c.mask
 
     def _depart(self, tr: ObjectTrack, frame: int) -> None:
         rest = tr.rest
@@ -703,6 +765,8 @@ class Tracker:
                 seen_free = dilate(free, 3)
                 g.clutter = seen_free if g.clutter_seen is None else seen_free & g.clutter_seen
                 g.clutter_seen = seen_free
+                if g.clutter_first is None:
+                    g.clutter_first = dilate(seen_free, 2)
             return
         free = open_mask(gmask & ~self._explained(g), 1)
         if g.clutter is not None:
@@ -809,7 +873,19 @@ class Tracker:
                 bonus = 3.0
             return size + recency + bonus
 
+        for t in waiting:
+            if self._never_taken(t, c):
+                return t.name
         ranked = sorted(waiting, key=score)
+        # an object put down there was taken from its place a carry's time before: what stood
+        # there sooner (or since before) is another object
+        arrived = cand.arrived()
+        carried = [
+            t
+            for t in ranked
+            if t.departed is None or arrived >= _taken_at(t.departed) + MIN_CARRY_S * self.fps
+        ]
+        ranked = carried + [t for t in ranked if t not in carried]
         for t in ranked:
             a = self.apps[t.name]
             if a.area and not MIN_VISIBLE <= c.area / a.area <= 3.0:
@@ -820,6 +896,33 @@ class Tracker:
             t.rests.append(Rest(t.name, cand.arrived(), frame, c, c, origin))
             return t.name
         return None
+
+    def _never_taken(self, t: ObjectTrack, c: Blob) -> bool:
+        """Was ``t``, judged put down and taken again while the hand hid it, never taken: it
+        shows up again just where it was put down, and was "taken" just as another object of
+        its colour left its place (the hand carried that one past it)?  Then that rest goes on,
+        and the departure is undone."""
+        dep = t.departed
+        if t.state != "missing" or dep is None or not t.rests:
+            return False
+        rest = t.rests[-1]
+        if rest.origin != "placed-retaken" or dep.rest is not rest or _box_iou(c, rest.blob) < 0.5:
+            return False
+        # ... just as the hand took another object of its colour (carried past it)
+        g = self.groups.get(t.group)
+        mates = set(g.members) - {t.name} if g is not None else set()
+        if not any(
+            d.obj in mates and abs(d.frame - dep.frame) <= RETAKE_MATE_S * self.fps
+            for d in self.departures
+        ):
+            return False
+        rest.end = None
+        rest.origin = "placed"
+        self.departures.remove(dep)
+        t.departed = next((d for d in reversed(self.departures) if d.obj == t.name), None)
+        t.state = "present"
+        t.absent_run = 0
+        return True
 
     # -- the drawer -------------------------------------------------------------------------
 
@@ -978,6 +1081,31 @@ def _grow(b: Blob, gmask: Mask, taken: Mask) -> Blob | None:
     if out is None or out.area > 2.0 * b.area:
         return None
     return out
+
+
+def _adjoins(c: Blob, b: Blob) -> bool:
+    """Does ``c``'s box reach within half a silhouette's size of ``b``'s box?"""
+    pad = 0.5 * math.sqrt(max(1, b.area))
+    return c.x0 <= b.x1 + pad and b.x0 - pad <= c.x1 and c.y0 <= b.y1 + pad and b.y0 - pad <= c.y1
+
+
+def _taken_at(d: Departure) -> int:
+    """The earliest the hand can have taken the object that left: when its last contact with
+    it began (the hand may hide the place until after the put-down, so the contact's end is
+    no bound), else when its place was first seen empty."""
+    if d.rest.touched_since is not None:
+        return min(d.rest.touched_since, d.frame)
+    return d.frame if d.touched is None else min(d.touched, d.frame)
+
+
+def _box_iou(a: Blob, b: Blob) -> float:
+    """Intersection over union of two silhouettes' boxes."""
+    w = min(a.x1, b.x1) - max(a.x0, b.x0)
+    h = min(a.y1, b.y1) - max(a.y0, b.y0)
+    if w <= 0 or h <= 0:
+        return 0.0
+    inter = float(w * h)
+    return inter / (a.width * a.height + b.width * b.height - inter)
 
 
 def _match_candidate(c: Blob, cands: Sequence[Candidate]) -> Candidate | None:
