@@ -651,18 +651,18 @@ class Tracker:
         if not 0.75 <= ratio <= 1.33:
             return
         touched_since = rest.touched_since
-        rest.touched_since = None
         shift = math.hypot(nb.cx - b.cx, nb.cy - b.cy)
         if touched_since is not None and shift > MOVED_SHIFT * math.sqrt(max(1, b.area)):
             # picked and put down so near that the footprints overlap
+            rest.touched_since = None
             rest.end = self.frames[-2] if len(self.frames) > 1 else frame
             dep = Departure(tr.name, touched_since, touched_since, rest)
             self.departures.append(dep)
             tr.rests.append(Rest(tr.name, touched_since, frame, nb, nb, "moved-nearby"))
             return
         if nearby_only:
-            rest.touched_since = touched_since
-            return
+            return  # (nothing moved: the hand's contact goes on counting)
+        rest.touched_since = None
         rest.blob = nb
 
     def _unclutter(self, tr: ObjectTrack, b: Blob) -> None:
