@@ -22,6 +22,8 @@ log = logging.getLogger("longvil")
 
 Handler = Callable[[argparse.Namespace], int]
 
+DATA_HELP = "benchmark root, or hf://owner/name[@REV] (fetched from the Hub on first use)"
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but usage errors exit with code 2 and one line (argparse's own convention)."""
@@ -55,7 +57,7 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
         help="score predictions against LongVILBench (EMA / FSA / SMS)",
         description="Score PRED/<id>_<condition>/Result.json against the samples under ROOT.",
     )
-    p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
+    p.add_argument("--data", required=True, metavar="ROOT", help=DATA_HELP)
     p.add_argument(
         "--pred",
         required=True,
@@ -79,6 +81,7 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 def _run_eval(args: argparse.Namespace) -> int:
     from longvil.bench.dataset import load_benchmark
+    from longvil.bench.hub import resolve_data
     from longvil.bench.metrics import evaluate
     from longvil.bench.report import counts_line, markdown_table, text_table
     from longvil.io_utils import atomic_write_json, atomic_write_text
@@ -86,6 +89,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     names: list[str] = args.name or []
     if len(names) > len(args.pred):
         raise LongvilError("more --name than --pred options")
+    args.data = resolve_data(args.data)
     samples = load_benchmark(args.data, conditions=args.condition, levels=args.levels)
     evals = [
         evaluate(samples, pred, args.mode, names[i] if i < len(names) else None)
@@ -123,8 +127,12 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument(
         "pred", nargs="+", type=Path, metavar="PRED", help="prediction folder(s) of bench run"
     )
-    p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
-    p.add_argument("--out", required=True, type=Path, metavar="FILE.html")
+    p.add_argument("--data", required=True, metavar="ROOT", help=DATA_HELP)
+    p.add_argument("--out", type=Path, metavar="FILE.html", help="the HTML report")
+    p.add_argument("--latex", type=Path, metavar="F.tex", help="the paper's main table in LaTeX")
+    p.add_argument(
+        "--with-paper", action="store_true", help="the paper's published rows beside yours"
+    )
     p.add_argument(
         "--name",
         action="append",
@@ -139,17 +147,30 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _run_report(args: argparse.Namespace) -> int:
     from longvil.bench.bench_report import default_run_names, write_benchmark_report
     from longvil.bench.dataset import load_benchmark
+    from longvil.bench.hub import resolve_data
+    from longvil.bench.latex import write_latex_report
+    from longvil.bench.metrics import evaluate
     from longvil.bench.report import text_table
 
     names: list[str] = args.name or []
     if len(names) > len(args.pred):
         raise LongvilError("more --name than PRED folders")
+    if args.out is None and args.latex is None:
+        raise LongvilError("report needs --out FILE.html and/or --latex F.tex")
     defaults = default_run_names(args.pred)
     preds = [(names[i] if i < len(names) else defaults[i], p) for i, p in enumerate(args.pred)]
+    args.data = resolve_data(args.data)
     samples = load_benchmark(args.data, conditions=args.condition)
-    methods = write_benchmark_report(samples, preds, args.data, args.out)
-    print(text_table([(m.name, m.strict.summary) for m in methods]), end="")
-    print(f"wrote {args.out}")
+    if args.out is not None:
+        methods = write_benchmark_report(samples, preds, args.data, args.out)
+        rows = [(m.name, m.strict.summary) for m in methods]
+    else:
+        rows = [(n, evaluate(samples, p, "strict", n).summary) for n, p in preds]
+    print(text_table(rows), end="")
+    if args.out is not None:
+        print(f"wrote {args.out}")
+    if args.latex is not None:
+        print(write_latex_report(args.latex, rows, args.with_paper))
     return 0
 
 
@@ -426,7 +447,9 @@ def _run_method(
 
 
 def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
-    p = sub.add_parser("bench", help="run a method over LongVILBench (bench run)")
+    from longvil.bench.commands import add_check, add_download
+
+    p = sub.add_parser("bench", help="LongVILBench: download, check, run a method over it")
     bsub = p.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", parser_class=_Parser)
     bsub.required = True
     r = bsub.add_parser(
@@ -438,7 +461,7 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
             "is recorded in its folder (failure.json) and the others go on. Ends with the scores."
         ),
     )
-    r.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
+    r.add_argument("--data", required=True, metavar="ROOT", help=DATA_HELP)
     r.add_argument("--out", required=True, type=Path, metavar="PRED", help="prediction folder")
     r.add_argument(
         "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
@@ -452,10 +475,13 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_pipeline_options(r)
     r.set_defaults(handler=_run_bench)
+    add_download(bsub)
+    add_check(bsub)
 
 
 def _run_bench(args: argparse.Namespace) -> int:
     from longvil.bench.dataset import load_benchmark
+    from longvil.bench.hub import resolve_data
     from longvil.bench.metrics import evaluate
     from longvil.bench.report import counts_line, text_table
     from longvil.bench.runner import run_benchmark
@@ -467,6 +493,7 @@ def _run_bench(args: argparse.Namespace) -> int:
             "--keyframes names one video's keyframes; it is for imitate, not bench run"
         )
     config = _pipeline_config(args)
+    args.data = resolve_data(args.data)
     samples = load_benchmark(
         args.data, conditions=args.condition, levels=args.levels, limit=args.limit
     )
