@@ -218,24 +218,29 @@ def _resolve(api: HfApi, repo: str, revision: str) -> _Snapshot:
     return _Snapshot(info.sha, sorted(names), offline=False)
 
 
-def _fetch(repo: str, commit: str, patterns: list[str], offline: bool) -> Path:
+def _fetch(repo: str, revision: str, patterns: list[str], offline: bool) -> tuple[Path, str]:
+    """The snapshot folder holding ``patterns`` at ``revision``, and its commit.
+
+    ``revision`` as asked (a branch, not its commit), so the Hub cache records which commit the
+    branch named (``refs/main``) and a later offline run finds it.
+    """
     from huggingface_hub import snapshot_download
 
     try:
         folder = snapshot_download(
             repo,
             repo_type="dataset",
-            revision=commit,
+            revision=revision,
             allow_patterns=patterns,
             token=_token(),
             local_files_only=offline,
         )
     except Exception as exc:
-        err = _hub_error(exc, repo, commit)
+        err = _hub_error(exc, repo, revision)
         if err is None:
             raise
         raise err from None
-    return Path(folder)
+    return Path(folder), Path(folder).name
 
 
 def _glob_escape(name: str) -> str:
@@ -257,18 +262,22 @@ def download(
     check_repo(repo)
     revision = revision or "main"
     if not progress:
-        hub.utils.disable_progress_bars()
+        from huggingface_hub.utils import disable_progress_bars
+
+        disable_progress_bars()
     api = hub.HfApi(token=_token())
     snap = _resolve(api, repo, revision)
     where = f"{repo}@{snap.commit[:12]}"
     layout = plan_layout(snap.names, where)
+    commit = snap.commit
     levels, conditions = sorted(set(levels)), sorted(set(conditions))
     if layout == "tree":
         chosen = select(task_files(snap.names), levels, conditions, annotations_only)
         if not chosen:
             raise DatasetError(where, f"no task files of level(s) {_join(levels)}")
         check_unique(chosen, where)
-        folder = _fetch(repo, snap.commit, [_glob_escape(f.source) for f in chosen], snap.offline)
+        patterns = [_glob_escape(f.source) for f in chosen]
+        folder, commit = _fetch(repo, revision, patterns, snap.offline)
         placed = 0
         for f in chosen:
             src = folder / f.source
@@ -278,7 +287,8 @@ def download(
         placed_files = chosen
     else:
         archives = archives_for(snap.names, levels, conditions)
-        folder = _fetch(repo, snap.commit, [_glob_escape(a) for a in archives], snap.offline)
+        patterns = [_glob_escape(a) for a in archives]
+        folder, commit = _fetch(repo, revision, patterns, snap.offline)
         placed, placed_files = 0, []
         for a in archives:
             got, n = extract_tasks(folder / a, out, levels, conditions, annotations_only)
@@ -295,7 +305,7 @@ def download(
     record = DownloadRecord(
         repo=repo,
         revision=revision,
-        commit=snap.commit,
+        commit=commit,
         endpoint=_endpoint(),
         layout=layout,
         levels=list(levels),

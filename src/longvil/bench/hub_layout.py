@@ -74,11 +74,18 @@ def _level_of(task_id: str, parent: str | None) -> int | None:
 def task_files(names: Iterable[str]) -> list[TaskFile]:
     """The task files among ``names``: every ``<id>/<id>.json`` and the videos in its folder.
 
+    A name that is absolute or climbs (``..``) is no task file: an archive cannot place a
+    file outside the task folders.
+
     The level comes from a ``level{L}`` folder above the task folder, else from the id
     (``level2_6_blockmanipulation_5``).  Files outside a task folder (a README, ``.gitattributes``)
     are not task files.
     """
-    paths = [PurePosixPath(n) for n in names if not n.endswith("/")]
+    paths = [
+        PurePosixPath(n)
+        for n in names
+        if not n.endswith("/") and not n.startswith("/") and ".." not in PurePosixPath(n).parts
+    ]
     task_dirs: dict[PurePosixPath, tuple[str, int]] = {}
     for p in paths:
         if p.suffix.lower() == ".json" and len(p.parts) >= 2 and p.parent.name == p.stem:
