@@ -331,7 +331,7 @@ def check_benchmark(
 def render_check(report: CheckReport) -> str:
     """The figures as a terminal table, then every problem and note."""
     exp = report.expected
-    rows: list[tuple[str, str, str]] = [("tasks", str(report.counts.tasks), _e(exp and exp.tasks))]
+    rows: list[tuple[str, str, str]] = [("tasks", str(report.counts.tasks), _e(exp.tasks if exp else None))]
     levels = sorted(set(report.counts.by_level) | set(exp.by_level if exp else {}), key=int)
     for lvl in levels:
         rows.append(
@@ -343,7 +343,7 @@ def render_check(report: CheckReport) -> str:
         )
     for cls, n in report.counts.by_class.items():
         rows.append((f"  {cls}", str(n), ""))
-    rows.append(("videos", str(report.counts.videos), _e(exp and exp.videos)))
+    rows.append(("videos", str(report.counts.videos), _e(exp.videos if exp else None)))
     for cond, n in report.counts.by_condition.items():
         rows.append((f"  {cond}", str(n), _e(exp.by_condition.get(cond) if exp else None)))
     rows.append(
@@ -372,8 +372,9 @@ def render_check(report: CheckReport) -> str:
         )
     for p in report.problems:
         lines.append(f"problem: {p.task + ': ' if p.task else ''}{p.kind}: {p.message} ({p.path})")
-    for n in report.notes:
-        lines.append(f"note: {n.task + ': ' if n.task else ''}{n.kind}: {n.message}")
+    for note in report.notes:
+        who = f"{note.task}: " if note.task else ""
+        lines.append(f"note: {who}{note.kind}: {note.message}")
     verdict = "ok" if report.ok else f"{len(report.problems)} problem(s)"
     lines.append(f"{verdict}; {len(report.notes)} note(s)")
     return "\n".join(lines) + "\n"

@@ -262,7 +262,7 @@ def download(
     check_repo(repo)
     revision = revision or "main"
     if not progress:
-        from huggingface_hub.utils import disable_progress_bars
+        from huggingface_hub.utils.tqdm import disable_progress_bars
 
         disable_progress_bars()
     api = hub.HfApi(token=_token())

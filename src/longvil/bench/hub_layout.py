@@ -17,7 +17,7 @@ import zipfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import BinaryIO, Literal
+from typing import IO, Literal
 
 from longvil.errors import DatasetError
 
@@ -192,7 +192,7 @@ def place_file(src: Path, dest: Path) -> bool:
     return True
 
 
-def _copy_stream(stream: BinaryIO, dest: Path) -> None:
+def _copy_stream(stream: IO[bytes], dest: Path) -> None:
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".{dest.name}.part")
     with tmp.open("wb") as out:
@@ -239,9 +239,10 @@ def extract_tasks(
             else:
                 with tarfile.open(archive) as t:
                     for m in t.getmembers():
-                        if m.name in sources and (stream := t.extractfile(m)) is not None:
-                            with stream:
-                                _copy_stream(stream, sources[m.name])
+                        member = t.extractfile(m) if m.name in sources else None
+                        if member is not None:
+                            with member:
+                                _copy_stream(member, sources[m.name])
         except (zipfile.BadZipFile, tarfile.TarError, EOFError, OSError) as exc:
             raise DatasetError(archive, f"cannot extract ({exc})") from None
     return wanted, len(todo)
