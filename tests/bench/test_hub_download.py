@@ -180,6 +180,12 @@ def test_tree_download_publishes_the_layout_and_a_second_run_downloads_nothing(
     # the published files are the Hub cache's bytes (hard links), not second copies
     blob = out / "level1" / "level1_2_blockmanipulation_0" / "level1_2_blockmanipulation_0.json"
     assert blob.stat().st_nlink >= 2
+    # a published file that no longer holds the Hub's bytes (same size) is put right
+    blob.unlink()
+    blob.write_bytes(files[blob.relative_to(out).as_posix()].replace(b"cuboid", b"CUBOID"))
+    third = longvil(["bench", "download", "--out", str(out), "--no-progress"], env)
+    assert third.returncode == 0 and "1 placed" in third.stdout, third.stderr
+    assert _published(out) == _expected(files)
     _no_token_anywhere(out, tmp_path / "hf")
 
 
@@ -219,8 +225,15 @@ def test_levels_condition_and_annotations_only_fetch_only_what_is_asked(
     assert all(k.endswith(".json") for k in _published(ann)) and len(_published(ann)) == 3
     assert not [r for r in hub.gets() if r.path.endswith(".mp4") or "/lfs/" in r.path]
     check = longvil(["bench", "check", str(ann), "--no-progress"], env)
-    # annotations only: the counts are held against 150 tasks and no videos
+    # annotations only: the counts are held against 150 tasks and no videos, none looked for
     assert "tasks: 3, the published benchmark has 150" in check.stdout
+    assert "videos: 0, the published" not in check.stdout and "missing" not in check.stdout
+    check = longvil(["bench", "check", str(out), "--no-progress"], env)
+    # level 1, clean only: 50 tasks and 50 clean videos expected, the complex one not looked for
+    # (the stand-in's videos are random bytes, so the one clean video is undecodable)
+    assert "tasks: 1, the published benchmark has 50" in check.stdout
+    assert "clean videos: 0, the published benchmark has 50" in check.stdout
+    assert "undecodable" in check.stdout and "_complex.mp4" not in check.stdout
 
 
 @slow

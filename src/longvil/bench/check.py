@@ -254,8 +254,9 @@ def check_benchmark(
 ) -> CheckReport:
     """Check every task and video under ``root``.
 
-    ``published``: compare the counts with the published benchmark (with the part a
-    ``bench download --levels/--condition/--annotations-only`` recorded, when it did).
+    ``published``: compare the counts with the published benchmark.  Where ``root`` was made by
+    ``bench download --levels/--condition/--annotations-only`` (its ``.longvil-download.json``
+    says so), the counts are held against that part and only the videos it fetched are opened.
     """
     files = find_task_files(root)
     if not files:
@@ -281,10 +282,15 @@ def check_benchmark(
                     task=tid, path=str(root), kind="id", message=f"{k} task files share this id"
                 )
             )
+    record = read_record(root)
+    # a download of part of the benchmark: only the videos it fetched are looked for
+    probed = (
+        () if record and record.annotations_only else record.conditions if record else CONDITIONS
+    )
     named = [
         (task, cond, (f.parent / str(getattr(task, cond))).resolve())
         for task, f in tasks
-        for cond in CONDITIONS
+        for cond in probed
         if getattr(task, cond) is not None
     ]
     videos: list[VideoFacts] = []
@@ -309,7 +315,6 @@ def check_benchmark(
     )
     expected = None
     if published:
-        record = read_record(root)
         if record is not None:
             expected = expected_counts(
                 record.levels, record.conditions, videos=not record.annotations_only
@@ -331,7 +336,9 @@ def check_benchmark(
 def render_check(report: CheckReport) -> str:
     """The figures as a terminal table, then every problem and note."""
     exp = report.expected
-    rows: list[tuple[str, str, str]] = [("tasks", str(report.counts.tasks), _e(exp.tasks if exp else None))]
+    rows: list[tuple[str, str, str]] = [
+        ("tasks", str(report.counts.tasks), _e(exp.tasks if exp else None))
+    ]
     levels = sorted(set(report.counts.by_level) | set(exp.by_level if exp else {}), key=int)
     for lvl in levels:
         rows.append(

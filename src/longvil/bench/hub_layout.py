@@ -9,6 +9,7 @@ everything) whose members follow the same tree.  Either way every task ends up a
 
 from __future__ import annotations
 
+import filecmp
 import os
 import re
 import shutil
@@ -176,10 +177,11 @@ def archives_for(
 def place_file(src: Path, dest: Path) -> bool:
     """Put ``src`` at ``dest`` as a hard link (the Hub cache's bytes, not a copy), else a copy.
 
-    Published by rename; returns False when ``dest`` already is that file (nothing to do).
+    Published by rename; returns False when ``dest`` already is that file or holds its bytes
+    (nothing to do).
     """
     src = src.resolve()
-    if dest.exists() and (os.path.samefile(src, dest) or dest.stat().st_size == src.stat().st_size):
+    if dest.is_file() and (os.path.samefile(src, dest) or filecmp.cmp(src, dest, shallow=False)):
         return False
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_name(f".{dest.name}.part")
