@@ -95,7 +95,7 @@ def test_a_synthetic_benchmark_then_a_truncated_video_and_a_bad_annotation(
     files[1].write_text(json.dumps(bad))
     capsys.readouterr()
     out = tmp_path / "c.json"
-    assert main(["bench", "check", str(root), "--subset", "--json", str(out)]) == 1
+    assert main(["bench", "check", str(root), "--subset", "--json", str(out), "--jobs", "2"]) == 1
     text = capsys.readouterr().out
     assert f"{victim}" in text and "truncated" in text
     assert f"{bad['id']}: object_list: not in the object catalog: 'golden teapot'" in text

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pydantic import BaseModel, Field
@@ -251,12 +252,14 @@ def check_benchmark(
     root: Path,
     published: bool = True,
     on_video: Callable[[int, int], None] | None = None,
+    jobs: int = 1,
 ) -> CheckReport:
     """Check every task and video under ``root``.
 
     ``published``: compare the counts with the published benchmark.  Where ``root`` was made by
     ``bench download --levels/--condition/--annotations-only`` (its ``.longvil-download.json``
     says so), the counts are held against that part and only the videos it fetched are opened.
+    ``jobs`` videos are decoded at a time.
     """
     files = find_task_files(root)
     if not files:
@@ -294,10 +297,13 @@ def check_benchmark(
         if getattr(task, cond) is not None
     ]
     videos: list[VideoFacts] = []
-    for i, (task, cond, path) in enumerate(named):
-        videos.append(probe_video(path, task.id, cond))
-        if on_video is not None:
-            on_video(i + 1, len(named))
+    # OpenCV decodes outside the GIL: threads are enough to keep several cores busy
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        probes = pool.map(lambda n: probe_video(n[2], n[0].id, n[1]), named)
+        for i, facts in enumerate(probes):
+            videos.append(facts)
+            if on_video is not None:
+                on_video(i + 1, len(named))
     for v in videos:
         if not v.ok:
             problems.append(

@@ -74,6 +74,8 @@ def run_download(args: argparse.Namespace) -> int:
 
 
 def add_check(bsub: Any) -> None:
+    from longvil.cli import _positive_int as positive
+
     p = bsub.add_parser(
         "check",
         help="is a LongVILBench complete, decodable and scorable?",
@@ -92,6 +94,7 @@ def add_check(bsub: Any) -> None:
         help="ROOT is not the published benchmark (a sample, a synthetic one): check every "
         "file but do not compare the counts with the published ones",
     )
+    p.add_argument("--jobs", type=positive, default=1, metavar="N", help="videos decoded at a time")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=run_check)
 
@@ -117,7 +120,7 @@ def run_check(args: argparse.Namespace) -> int:
             bar.refresh()
 
     try:
-        report = check_benchmark(root, published=not args.subset, on_video=on_video)
+        report = check_benchmark(root, published=not args.subset, on_video=on_video, jobs=args.jobs)
     finally:
         if bar is not None:
             bar.close()
