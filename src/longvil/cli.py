@@ -150,6 +150,7 @@ def _run_report(args: argparse.Namespace) -> int:
     from longvil.bench.hub import resolve_data
     from longvil.bench.latex import write_latex_report
     from longvil.bench.metrics import evaluate
+    from longvil.bench.paper import paper_text_table
     from longvil.bench.report import text_table
 
     names: list[str] = args.name or []
@@ -167,6 +168,8 @@ def _run_report(args: argparse.Namespace) -> int:
     else:
         rows = [(n, evaluate(samples, p, "strict", n).summary) for n, p in preds]
     print(text_table(rows), end="")
+    if args.with_paper:
+        print(paper_text_table(), end="")
     if args.out is not None:
         print(f"wrote {args.out}")
     if args.latex is not None:

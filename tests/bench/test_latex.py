@@ -45,7 +45,9 @@ def test_report_latex_with_paper_on_a_synthetic_run(
     capsys.readouterr()
     args = ["report", str(pred), "--data", str(root), "--latex", str(tex), "--with-paper"]
     assert main([*args, "--name", "my_run & co"]) == 0
-    assert "with the paper's 8 published rows" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "with the paper's 8 published rows" in printed
+    assert "published (LongVIL paper" in printed and "SeeDo-GPT4o" in printed
     text = tex.read_text()
     check_balanced(text)
     (table,) = tabulars(text)

@@ -57,3 +57,11 @@ def reference_rows() -> list[PaperRow]:
         if r.name[:1] in ("B", "C")
     ]
     return list(tables["main_results"]) + ablations
+
+
+def paper_text_table() -> str:
+    """The published rows as a terminal table (the paper's 2- and 4-digit numbers, 4 digits)."""
+    from longvil.bench.report import text_table
+
+    rows = [(r.name, r.summary()) for r in reference_rows()]
+    return "published (LongVIL paper, GPT-4o / Qwen-VL-Max, real videos):\n" + text_table(rows)
