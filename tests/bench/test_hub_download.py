@@ -289,6 +289,9 @@ def test_an_unreachable_endpoint_is_one_clear_error(tmp_path: Path) -> None:
     line = one_error_line(longvil(["bench", "download", "--out", str(tmp_path / "o")], env))
     assert "cannot reach http://127.0.0.1:" in line and "not in the Hub cache" in line
     assert not (tmp_path / "o").exists()
+    offline = dict(env, HF_HUB_OFFLINE="1")
+    line = one_error_line(longvil(["bench", "download", "--out", str(tmp_path / "o")], offline))
+    assert "HF_HUB_OFFLINE is set and cq838/LongVILBench@main is not in the Hub cache" in line
 
 
 @slow

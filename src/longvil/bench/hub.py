@@ -147,9 +147,13 @@ def _hub_error(exc: BaseException, repo: str, revision: str) -> LongvilError | N
     if isinstance(exc, e.OfflineModeIsEnabled | e.LocalEntryNotFoundError):
         offline = os.environ.get("HF_HUB_OFFLINE", "") not in ("", "0")
         cause = "HF_HUB_OFFLINE is set" if offline else f"cannot reach {_endpoint()}"
+        remedy = (
+            "unset HF_HUB_OFFLINE to download it"
+            if offline
+            else "connect to the network (or check HF_ENDPOINT) and try again"
+        )
         return HubError(
-            f"{cause} and {repo}@{revision} is not in the Hub cache "
-            f"({_cache_dir()}); connect to the network (or check HF_ENDPOINT) and try again"
+            f"{cause} and {repo}@{revision} is not in the Hub cache ({_cache_dir()}); {remedy}"
         )
     if isinstance(exc, requests.ConnectionError | requests.Timeout):
         return HubError(
