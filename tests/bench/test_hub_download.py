@@ -284,6 +284,7 @@ def _closed_port() -> int:
         return int(s.getsockname()[1])
 
 
+@slow
 def test_an_unreachable_endpoint_is_one_clear_error(tmp_path: Path) -> None:
     env = _env(f"http://127.0.0.1:{_closed_port()}", tmp_path)
     line = one_error_line(longvil(["bench", "download", "--out", str(tmp_path / "o")], env))
