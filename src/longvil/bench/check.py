@@ -14,6 +14,7 @@ which samples those are and why.
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -149,7 +150,7 @@ def _annotation_findings(task: TaskSample, path: Path) -> tuple[list[Finding], l
     if path.stem != task.id:
         bad("id", f"the file is named {path.name} but its id is {task.id!r}")
     folder_level = path.parent.parent.name
-    if folder_level.startswith("level") and folder_level != f"level{task.level}":
+    if re.fullmatch(r"level\d+", folder_level) and folder_level != f"level{task.level}":
         bad("level", f"a level-{task.level} task in the folder {folder_level}/")
     if not task.action_sequences:
         bad("action_sequences", "no atomic actions")
