@@ -16,12 +16,18 @@ lmstudio       http://localhost:1234/v1                              LMSTUDIO_AP
 =============  ====================================================  ==================  ===========
 
 The key is read from the environment when the client is built and lives only inside the SDK
-client: it is never part of a request hash, a cache entry, the trace or an error message (error
-texts from servers are scrubbed of it).
+client: it is never part of a request hash, a cache entry, the trace or an error message.  It is
+registered with :mod:`longvil.redact` (with the password and secret query values of the base
+URL), and every reply text and server error is scrubbed of it before anything else sees it — a
+server that echoes the key writes ``***`` into the trace and the cache.
 
-Retries: 429, 5xx, timeouts and connection errors are retried with exponential backoff and full
-jitter, honouring ``Retry-After`` / ``retry-after-ms``; other HTTP errors fail at once.  After the
-last attempt a :class:`~longvil.errors.BackendError` names the status and the attempts made.
+Each attempt is bounded as a whole (:mod:`longvil.vlm.limits`): connect, send and the entire
+reply within ``timeout_s``, the reply body within ``max_reply_bytes``.  Retries: 429, 5xx,
+timeouts, connection errors, an HTTP 200 whose body is not JSON and one without ``choices`` are
+retried with exponential backoff and full jitter, honouring ``Retry-After`` / ``retry-after-ms``
+up to ``RetryPolicy.retry_after_cap_s`` (a longer wait is cut to the cap and said so on stderr);
+other HTTP errors and an oversized reply fail at once.  After the last attempt a
+:class:`~longvil.errors.BackendError` names the status and the attempts made.
 """
 
 from __future__ import annotations
@@ -36,9 +42,11 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, Literal
-from urllib.parse import urlsplit, urlunsplit
+from urllib.parse import parse_qsl, urlsplit, urlunsplit
 
 from longvil.errors import BackendError, ConfigError
+from longvil.jsonio import JsonInputError, parse_json
+from longvil.redact import redact_text, register_secret, url_secrets
 from longvil.vlm.base import ImagePart, TextPart, Usage, VLMReply, VLMRequest, extract_json
 
 log = logging.getLogger(__name__)
@@ -133,25 +141,24 @@ def is_local_url(url: str) -> bool:
     return host in ("localhost", "::1") or host.startswith("127.") or host.endswith(".localhost")
 
 
-_KEYLIKE_RE = re.compile(r"\b(sk-[A-Za-z0-9_\-*.]{6,}|AIza[0-9A-Za-z_\-]{10,})")
-
-
 def redact(text: str, secrets: tuple[str, ...] = ()) -> str:
     """Remove secrets (and anything that looks like an API key) from a message."""
-    for s in secrets:
-        if s and len(s) >= 4:
-            text = text.replace(s, "***")
-    return _KEYLIKE_RE.sub("***", text)
+    return redact_text(text, secrets)
+
+
+#: The largest reply body accepted (a chat completion of a few thousand tokens is ~20 kB).
+DEFAULT_MAX_REPLY_BYTES = 2_000_000
 
 
 @dataclass(frozen=True)
 class RetryPolicy:
-    """``attempts`` in all (first try included); delays base·2ⁿ with full jitter, capped."""
+    """``attempts`` in all (first try included); delays base·2ⁿ with full jitter, capped;
+    a server's ``Retry-After`` is honoured up to ``retry_after_cap_s``."""
 
     attempts: int = 5
     base_s: float = 0.5
     cap_s: float = 30.0
-    retry_after_cap_s: float = 120.0
+    retry_after_cap_s: float = 60.0
 
     def delay(self, attempt: int, retry_after: float | None, rng: random.Random) -> float:
         """Seconds to wait before try ``attempt + 1`` (``attempt`` is 1-based)."""
@@ -203,9 +210,13 @@ class OpenAICompatVLM:
         environ: Mapping[str, str] | None = None,
         sleep: Callable[[float], None] = time.sleep,
         seed: int | None = None,
+        max_reply_bytes: int = DEFAULT_MAX_REPLY_BYTES,
     ) -> None:
         try:
+            import httpx2
             import openai
+
+            from longvil.vlm import limits
         except ImportError:  # pragma: no cover - part of the [vlm] extra
             raise ConfigError(
                 "the openai backend needs the SDK: pip install 'longvil[vlm]'"
@@ -216,8 +227,10 @@ class OpenAICompatVLM:
         model = model or base.model
         if not model:
             raise ConfigError(f"preset {base.name!r} needs a model name (--model)")
-        if timeout_s <= 0:
+        if not timeout_s > 0:
             raise ConfigError(f"timeout must be positive, not {timeout_s}")
+        if max_reply_bytes < 1024:
+            raise ConfigError(f"the reply size cap must be at least 1 kB, not {max_reply_bytes}")
         env = os.environ if environ is None else environ
         key_var = api_key_env or base.api_key_env
         key = env.get(key_var, "")
@@ -228,7 +241,11 @@ class OpenAICompatVLM:
                     f"(or name another with --api-key-env) for {public_url(base.base_url)}"
                 )
             key = "not-needed"
-        self._secrets: tuple[str, ...] = (key,) if key != "not-needed" else ()
+        self._secrets: tuple[str, ...] = tuple(
+            s for s in ((key,) if key != "not-needed" else ()) + tuple(url_secrets(base.base_url))
+        )
+        for secret in self._secrets:
+            register_secret(secret)
         self._preset = base
         self._model = model
         self._url = public_url(base.base_url)
@@ -240,8 +257,20 @@ class OpenAICompatVLM:
         self._rng = random.Random(seed)
         self._lock = threading.Lock()
         self._openai = openai
+        self._transport_error: type[Exception] = httpx2.TransportError
+        self._timeout_error: type[Exception] = httpx2.TimeoutException
+        self._limits = limits
+        self._max_bytes = int(max_reply_bytes)
+        http_client = openai.DefaultHttpxClient(timeout=self._timeout)
+        limits.install(http_client)
+        address, query = _split_query(base.base_url)
         self._client = openai.OpenAI(
-            api_key=key, base_url=base.base_url, max_retries=0, timeout=self._timeout
+            api_key=key,
+            base_url=address,
+            default_query=query or None,
+            max_retries=0,
+            timeout=self._timeout,
+            http_client=http_client,
         )
         self.http_attempts = 0
 
@@ -280,9 +309,12 @@ class OpenAICompatVLM:
             attempts += 1
             with self._lock:
                 self.http_attempts += 1
+            wait: float | None = None
             try:
-                resp = self._client.chat.completions.create(**kwargs)
+                text, usage = self._attempt(kwargs)
                 break
+            except _AttemptFailed as exc:
+                last, retryable = exc.message, exc.retryable
             except self._openai.APIStatusError as exc:
                 status = int(exc.status_code)
                 message = redact(_error_text(exc), self._secrets)
@@ -295,11 +327,17 @@ class OpenAICompatVLM:
                     continue
                 retryable = status == 429 or status == 408 or status >= 500
                 wait = retry_after_seconds(dict(exc.response.headers)) if retryable else None
-            except self._openai.APITimeoutError:
-                last, retryable, wait = f"timed out after {self._timeout:g} s", True, None
-            except self._openai.APIConnectionError as exc:
-                last = redact(f"connection failed: {exc.__cause__ or exc}", self._secrets)
-                retryable, wait = True, None
+            if wait is not None and wait > self._retry.retry_after_cap_s:
+                cap = self._retry.retry_after_cap_s
+                last += f" (Retry-After {wait:g} s, cut to the {cap:g} s cap)"
+                if attempts < self._retry.attempts:
+                    log.warning(
+                        "%s: %s asked to wait %g s before retrying; waiting %g s (the cap)",
+                        request.role,
+                        self._url,
+                        wait,
+                        cap,
+                    )
             if not retryable or attempts >= self._retry.attempts:
                 raise BackendError(
                     f"{request.role}: {self._model} at {self._url} failed after {attempts} "
@@ -309,7 +347,73 @@ class OpenAICompatVLM:
             log.info("%s: %s; retrying in %.2f s", request.role, last, delay)
             self._sleep(delay)
         latency = time.monotonic() - started
-        return self._reply(resp, request, rhash, latency, attempts)
+        return VLMReply(
+            text=text,
+            model=self._model,
+            backend=self.backend,
+            request_hash=rhash,
+            json=extract_json(text) if request.json_schema is not None else None,
+            usage=usage,
+            latency_s=latency,
+            cost_usd=self._price.cost(usage),
+            cached=False,
+            http_attempts=attempts,
+        )
+
+    def _attempt(self, kwargs: dict[str, Any]) -> tuple[str, Usage]:
+        """One HTTP call within the time and size limits: the reply's text (scrubbed of every
+        secret) and usage; :class:`_AttemptFailed` for what is not a chat completion."""
+        too_big = f"the reply is larger than the {self._max_bytes / 1e6:g} MB cap"
+        too_slow = (
+            f"no complete reply within the {self._timeout:g} s timeout "
+            "(connect, send and the whole reply)"
+        )
+        with self._limits.call_limits(self._timeout, self._max_bytes + 65536) as bound:
+            try:
+                with self._client.chat.completions.with_streaming_response.create(**kwargs) as resp:
+                    body = bytearray()
+                    for chunk in resp.iter_bytes():
+                        body += chunk
+                        if len(body) > self._max_bytes:
+                            raise _AttemptFailed(too_big, retryable=False)
+                        if time.monotonic() > bound.deadline:
+                            raise _AttemptFailed(too_slow, retryable=True)
+                    content_type = str(resp.headers.get("content-type", ""))
+            except self._openai.APITimeoutError:
+                raise _AttemptFailed(too_slow, retryable=True) from None
+            except (self._openai.APIConnectionError, self._transport_error) as exc:
+                if bound.too_large:
+                    raise _AttemptFailed(too_big, retryable=False) from None
+                if bound.expired or isinstance(exc, self._timeout_error):
+                    raise _AttemptFailed(too_slow, retryable=True) from None
+                cause = exc.__cause__ or exc
+                raise _AttemptFailed(
+                    redact(f"connection failed: {cause}", self._secrets), retryable=True
+                ) from None
+        return self._completion(bytes(body), content_type)
+
+    def _completion(self, body: bytes, content_type: str) -> tuple[str, Usage]:
+        try:
+            data = parse_json(body)
+        except JsonInputError as exc:
+            snippet = redact(body[:120].decode("utf-8", "replace"), self._secrets)
+            raise _AttemptFailed(
+                f"HTTP 200 with a body that is not JSON ({content_type or 'no content type'}, "
+                f"{len(body)} bytes: {exc.reason}; begins {snippet!r})",
+                retryable=True,
+            ) from None
+        choices = data.get("choices") if isinstance(data, dict) else None
+        if not isinstance(choices, list) or not choices:
+            raise _AttemptFailed("HTTP 200 with no choices in the reply", retryable=True)
+        first = choices[0] if isinstance(choices[0], dict) else {}
+        message = first.get("message")
+        content = message.get("content") if isinstance(message, dict) else None
+        if isinstance(content, list):  # some servers send content parts
+            content = "".join(str(p.get("text", "")) for p in content if isinstance(p, dict))
+        text = redact(content, self._secrets) if isinstance(content, str) else ""
+        u = data.get("usage") if isinstance(data, dict) else None
+        u = u if isinstance(u, dict) else {}
+        return text, Usage(_count(u.get("prompt_tokens")), _count(u.get("completion_tokens")))
 
     # -- helpers -----------------------------------------------------------------------------
 
@@ -352,30 +456,29 @@ class OpenAICompatVLM:
                 kwargs["response_format"] = {"type": "json_object"}
         return kwargs
 
-    def _reply(
-        self, resp: Any, request: VLMRequest, rhash: str, latency: float, attempts: int
-    ) -> VLMReply:
-        choices = getattr(resp, "choices", None) or []
-        if not choices:
-            raise BackendError(f"{request.role}: {self._model} at {self._url} returned no choices")
-        msg = choices[0].message
-        text = msg.content if isinstance(getattr(msg, "content", None), str) else ""
-        u = getattr(resp, "usage", None)
-        usage = Usage(
-            int(getattr(u, "prompt_tokens", 0) or 0), int(getattr(u, "completion_tokens", 0) or 0)
-        )
-        return VLMReply(
-            text=text,
-            model=self._model,
-            backend=self.backend,
-            request_hash=rhash,
-            json=extract_json(text) if request.json_schema is not None else None,
-            usage=usage,
-            latency_s=latency,
-            cost_usd=self._price.cost(usage),
-            cached=False,
-            http_attempts=attempts,
-        )
+
+def _split_query(url: str) -> tuple[str, dict[str, str]]:
+    """A base URL without its query string, and the query as parameters the SDK adds to every
+    request (``…/v1?api-version=X`` would otherwise become ``…/v1?api-version=X/chat/…``)."""
+    parts = urlsplit(url)
+    if not parts.query:
+        return url, {}
+    address = urlunsplit((parts.scheme, parts.netloc, parts.path, "", parts.fragment))
+    return address, dict(parse_qsl(parts.query, keep_blank_values=True))
+
+
+class _AttemptFailed(Exception):
+    """One attempt that did not give a chat completion (already phrased, already scrubbed)."""
+
+    def __init__(self, message: str, retryable: bool) -> None:
+        self.message = message
+        self.retryable = retryable
+        super().__init__(message)
+
+
+def _count(value: Any) -> int:
+    """A token count from a reply's ``usage`` (anything else counts 0)."""
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 
 def _error_text(exc: Any) -> str:

@@ -9,6 +9,12 @@ for one plan step (``X-Longvil-Steps``) — to a list of items consumed in order
 a :class:`Fault` (an HTTP error with headers, e.g. 429 + ``Retry-After``) or a :class:`Slow`
 reply (for timeouts).  Every request is recorded with its headers, texts and images.
 
+The faults a real server shows, for the fault-injection suite (``tests/vlm/test_faults.py``):
+:class:`Drip` (a reply sent a byte at a time), :class:`RawBody` (an HTTP 200 whose body is not
+JSON, or JSON without ``choices``), :class:`Reset` (the connection reset in the middle of the
+body); a 10 MB reply is a plain 10 MB string, and a responder that echoes
+:attr:`RecordedRequest.api_key` is a server that repeats the key.
+
     with ChatServer(RoleScript({"GetPlan": [plan_text]})) as server:
         ... server.url ...  server.requests ...
 """
@@ -16,6 +22,8 @@ reply (for timeouts).  Every request is recorded with its headers, texts and ima
 from __future__ import annotations
 
 import json
+import socket
+import struct
 import sys
 import threading
 import time
@@ -23,6 +31,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
+from urllib.parse import urlsplit
 
 
 @dataclass(frozen=True)
@@ -42,7 +51,36 @@ class Slow:
     then: str = ""
 
 
-Item = str | Fault | Slow
+@dataclass(frozen=True)
+class Drip:
+    """Send the headers at once, then the reply ``text``'s body one byte every ``interval_s``."""
+
+    text: str = "ok"
+    interval_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class RawBody:
+    """Answer with exactly ``body`` (an HTML error page, invalid JSON, ``{"choices": []}``)."""
+
+    body: bytes
+    status: int = 200
+    content_type: str = "application/json"
+
+    @staticmethod
+    def json(payload: Any, status: int = 200) -> RawBody:
+        return RawBody(json.dumps(payload).encode("utf-8"), status)
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Announce the reply ``text``, send ``after_bytes`` of its body, then reset the connection."""
+
+    text: str = "ok"
+    after_bytes: int = 20
+
+
+Item = str | Fault | Slow | Drip | RawBody | Reset
 
 
 @dataclass
@@ -54,6 +92,12 @@ class RecordedRequest:
     @property
     def role(self) -> str:
         return self.headers.get("x-longvil-role", "")
+
+    @property
+    def api_key(self) -> str:
+        """The bearer token the client sent (a server that echoes it is a test of redaction)."""
+        auth = self.headers.get("authorization", "")
+        return auth[7:] if auth.lower().startswith("bearer ") else ""
 
     @property
     def steps(self) -> str:
@@ -137,7 +181,7 @@ class _Handler(BaseHTTPRequestHandler):
         self.wfile.write(data)
 
     def do_GET(self) -> None:
-        if self.path.rstrip("/").endswith("/models"):
+        if urlsplit(self.path).path.rstrip("/").endswith("/models"):
             self._send(
                 200, {"object": "list", "data": [{"id": self.server.model, "object": "model"}]}
             )
@@ -152,7 +196,7 @@ class _Handler(BaseHTTPRequestHandler):
         except ValueError:
             self._send(400, {"error": {"message": "body is not JSON"}})
             return
-        if not self.path.rstrip("/").endswith("/chat/completions"):
+        if not urlsplit(self.path).path.rstrip("/").endswith("/chat/completions"):
             self._send(404, {"error": {"message": f"no route {self.path}"}})
             return
         req = RecordedRequest(self.path, {k.lower(): v for k, v in self.headers.items()}, body)
@@ -161,7 +205,7 @@ class _Handler(BaseHTTPRequestHandler):
             owner.requests.append(req)
         item = owner.responder(req)
         if isinstance(item, Slow):
-            time.sleep(item.seconds)
+            owner._stopping.wait(item.seconds)
             item = item.then
         if isinstance(item, Fault):
             self._send(
@@ -170,31 +214,74 @@ class _Handler(BaseHTTPRequestHandler):
                 item.headers,
             )
             return
-        text = str(item)
+        if isinstance(item, RawBody):
+            self._send_raw(item.status, item.body, item.content_type)
+            return
+        if isinstance(item, Drip):
+            self._drip(self._completion(req, body, item.text), item.interval_s)
+            return
+        if isinstance(item, Reset):
+            self._reset(self._completion(req, body, item.text), item.after_bytes)
+            return
+        self._send(200, self._completion(req, body, str(item)))
+
+    def _send_raw(self, status: int, data: bytes, content_type: str) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data)
+
+    def _drip(self, payload: Any, interval_s: float) -> None:
+        data = json.dumps(payload).encode("utf-8")
+        self.send_response(200)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.flush()
+        stop = self.server.owner._stopping
+        for i in range(len(data)):
+            if stop.wait(interval_s):
+                break
+            self.wfile.write(data[i : i + 1])
+            self.wfile.flush()
+        self.close_connection = True
+
+    def _reset(self, payload: Any, after_bytes: int) -> None:
+        data = json.dumps(payload).encode("utf-8")
+        self.send_response(200)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data[:after_bytes])
+        self.wfile.flush()
+        # SO_LINGER with a zero timeout: close() sends RST, the client sees a reset mid-body
+        self.connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        self.close_connection = True
+
+    def _completion(self, req: RecordedRequest, body: dict[str, Any], text: str) -> Any:
+        owner = self.server.owner
         n_images = len(req.image_urls)
         prompt_tokens = sum(len(t) for t in req.texts) // 4 + 85 * n_images
         completion_tokens = max(1, len(text) // 4)
-        self._send(
-            200,
-            {
-                "id": f"chatcmpl-{len(owner.requests)}",
-                "object": "chat.completion",
-                "created": int(time.time()),
-                "model": str(body.get("model") or self.server.model),
-                "choices": [
-                    {
-                        "index": 0,
-                        "message": {"role": "assistant", "content": text},
-                        "finish_reason": "stop",
-                    }
-                ],
-                "usage": {
-                    "prompt_tokens": prompt_tokens,
-                    "completion_tokens": completion_tokens,
-                    "total_tokens": prompt_tokens + completion_tokens,
-                },
+        return {
+            "id": f"chatcmpl-{len(owner.requests)}",
+            "object": "chat.completion",
+            "created": int(time.time()),
+            "model": str(body.get("model") or self.server.model),
+            "choices": [
+                {
+                    "index": 0,
+                    "message": {"role": "assistant", "content": text},
+                    "finish_reason": "stop",
+                }
+            ],
+            "usage": {
+                "prompt_tokens": prompt_tokens,
+                "completion_tokens": completion_tokens,
+                "total_tokens": prompt_tokens + completion_tokens,
             },
-        )
+        }
 
 
 class _Server(ThreadingHTTPServer):
@@ -203,7 +290,7 @@ class _Server(ThreadingHTTPServer):
     model: str
 
     def handle_error(self, request: Any, client_address: Any) -> None:
-        if isinstance(sys.exc_info()[1], (BrokenPipeError, ConnectionResetError)):
+        if isinstance(sys.exc_info()[1], (BrokenPipeError, ConnectionResetError, TimeoutError)):
             return  # the client gave up (a timeout test): nothing to report
         super().handle_error(request, client_address)
 
@@ -215,6 +302,7 @@ class ChatServer:
         self.responder = responder
         self.requests: list[RecordedRequest] = []
         self._lock = threading.Lock()
+        self._stopping = threading.Event()
         self._httpd = _Server(("127.0.0.1", port), _Handler)
         self._httpd.owner = self
         self._httpd.model = model
@@ -236,6 +324,7 @@ class ChatServer:
         return self
 
     def stop(self) -> None:
+        self._stopping.set()  # ends drips and slow replies still being sent
         if self._thread is not None:
             self._httpd.shutdown()  # only returns once serve_forever has stopped
             self._thread.join(timeout=5)
