@@ -221,6 +221,16 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--backoff", type=float, default=0.5, metavar="S", help="first retry delay")
     p.add_argument(
+        "--max-retry-after",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="longest Retry-After honoured; a longer one is cut to it (60)",
+    )
+    p.add_argument(
+        "--max-reply-mb", type=float, default=2.0, metavar="MB", help="reply size cap (2)"
+    )
+    p.add_argument(
         "--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens"
     )
     p.add_argument("--concurrency", type=int, default=4, metavar="N")
@@ -326,6 +336,8 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
                 timeout_s=args.timeout,
                 attempts=args.retries + 1,
                 backoff_s=args.backoff,
+                max_retry_after_s=args.max_retry_after,
+                max_reply_bytes=round(args.max_reply_mb * 1e6),
                 price=args.price,
                 replay=args.replay,
                 script=args.script,
@@ -958,6 +970,9 @@ def _setup_logging(verbose: bool) -> None:
     logging.getLogger("longvil").setLevel(logging.DEBUG if verbose else logging.WARNING)
     for noisy in ("httpx", "httpcore", "httpx2", "httpcore2", "openai"):
         logging.getLogger(noisy).setLevel(logging.DEBUG if verbose else logging.WARNING)
+    from longvil.redact import install_log_filter
+
+    install_log_filter()  # no log line carries a key, a password or a URL's credentials
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -968,7 +983,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return handler(args)
     except LongvilError as exc:
-        print(f"longvil: error: {exc}", file=sys.stderr)
+        from longvil.redact import redact_text
+
+        print(f"longvil: error: {redact_text(str(exc))}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("longvil: interrupted", file=sys.stderr)

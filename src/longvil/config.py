@@ -24,7 +24,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_serializer, field_validator
 
 from longvil.errors import ConfigError
 
@@ -80,6 +80,17 @@ class VLMOptions(BaseModel):
     price: tuple[float, float] | None = None
     replay: Path | None = None
     script: Path | None = None
+    #: the longest ``Retry-After`` honoured (seconds); a longer one is cut to it and said so
+    max_retry_after_s: float = Field(60.0, ge=0)
+    #: the largest reply body accepted (bytes)
+    max_reply_bytes: int = Field(2_000_000, ge=1024)
+
+    @field_serializer("base_url")
+    def _public_base_url(self, url: str | None) -> str | None:
+        """Recorded without user info or secret query values (``trace.json``, ``run.json``)."""
+        from longvil.redact import redact_url
+
+        return redact_url(url) if url is not None else None
 
 
 class PipelineConfig(BaseModel):

@@ -12,7 +12,9 @@ What counts as a secret:
 
 :func:`redact_text` scrubs a string, :func:`redact_url` a URL, :func:`redact_argv` a command
 line and :func:`redact_json` any JSON-able value (keys and strings, recursively).
-:class:`RedactingFilter` does the same for log records.  A redacted value reads ``***``.
+:class:`RedactingFilter` does the same for log records, and a :class:`RedactedModel` (what
+``trace.json`` and ``plan.json`` are) is scrubbed whenever it is dumped.  A redacted value
+reads ``***``.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ import threading
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 from urllib.parse import parse_qsl, quote, urlsplit, urlunsplit
+
+from pydantic import BaseModel, SerializerFunctionWrapHandler, model_serializer
 
 MASK = "***"
 
@@ -88,6 +92,23 @@ def url_secrets(url: str) -> list[str]:
     out = [parts.password] if parts.password else []
     out += [v for k, v in pairs if v and is_secret_param(k)]
     return out
+
+
+def public_endpoint(url: str) -> str:
+    """A URL without user info, query or fragment (``scripted`` and file names pass unchanged):
+    the endpoint as the trace and the cache key name it."""
+    if "://" not in url:
+        return url
+    try:
+        parts = urlsplit(url)
+        host = parts.hostname or ""
+        port = parts.port
+    except ValueError:
+        return redact_text(url)
+    if ":" in host:
+        host = f"[{host}]"
+    netloc = f"{host}:{port}" if port is not None else host
+    return urlunsplit((parts.scheme, netloc, parts.path.rstrip("/"), "", ""))
 
 
 def redact_url(url: str) -> str:
@@ -162,6 +183,14 @@ def _scrub_json(value: Any, secrets: tuple[str, ...]) -> Any:
     if isinstance(value, (list, tuple)):
         return [_scrub_json(v, secrets) for v in value]
     return value
+
+
+class RedactedModel(BaseModel):
+    """A pydantic model whose every dump (``model_dump``, ``model_dump_json``) is scrubbed."""
+
+    @model_serializer(mode="wrap")
+    def _redacted(self, handler: SerializerFunctionWrapHandler) -> Any:
+        return redact_json(handler(self))
 
 
 class RedactingFilter(logging.Filter):

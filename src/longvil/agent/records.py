@@ -3,7 +3,9 @@
 Both are pydantic models.  A trace entry of a model call carries its role, backend, model,
 endpoint (a URL without credentials), request hash, latency, tokens, cost, whether the cache
 answered, the reply text, the verdict and what changed — so a ``trace.json`` is also a replay
-transcript (``--backend replay --replay trace.json``).  No credential is ever part of either.
+transcript (``--backend replay --replay trace.json``).  No credential is ever part of either:
+both are :class:`~longvil.redact.RedactedModel` s, scrubbed of every registered secret (the API
+key, the base URL's password), URL credentials and key-shaped strings whenever they are dumped.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pydantic import BaseModel, Field
 from longvil.agent.frames import Keyframes
 from longvil.agent.tools import CallInfo, Evidence
 from longvil.domain import PlanStep
+from longvil.redact import RedactedModel
 
 TRACE_VERSION = 1
 
@@ -68,7 +71,7 @@ class Budget(BaseModel):
     skipped: list[str] = Field(default_factory=list)
 
 
-class Trace(BaseModel):
+class Trace(RedactedModel):
     version: int = TRACE_VERSION
     status: Literal["ok", "failed"] = "ok"
     error: str | None = None
@@ -180,7 +183,7 @@ class StepRecord(BaseModel):
     status: StepStatus = "kept"
 
 
-class PlanDocument(BaseModel):
+class PlanDocument(RedactedModel):
     version: int = TRACE_VERSION
     video: str = ""
     objects: list[str] = Field(default_factory=list)

@@ -3,7 +3,6 @@ replies read by :mod:`longvil.agent.parse`; and the VLMs of the built-in model b
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -34,6 +33,7 @@ from longvil.agent.roles import (
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, Relation
 from longvil.errors import ConfigError
+from longvil.jsonio import JsonInputError, read_json
 from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
 from longvil.vlm.cache import Cache, CachedVLM
 
@@ -481,8 +481,13 @@ def build_vlm(backend: str, config: PipelineConfig, scripted: VLM | None = None)
             base_url=opts.base_url,
             api_key_env=opts.api_key_env,
             timeout_s=opts.timeout_s,
-            retry=RetryPolicy(attempts=opts.attempts, base_s=opts.backoff_s),
+            retry=RetryPolicy(
+                attempts=opts.attempts,
+                base_s=opts.backoff_s,
+                retry_after_cap_s=opts.max_retry_after_s,
+            ),
             price=Price(*opts.price) if opts.price is not None else None,
+            max_reply_bytes=opts.max_reply_bytes,
         )
     if backend == "replay":
         from longvil.vlm.replay import ReplayVLM
@@ -503,9 +508,11 @@ def _scripted_from_file(path: Path, model: str | None) -> VLM:
     from longvil.vlm.scripted import ScriptedVLM
 
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"{path}: cannot read the script ({exc})") from None
+        data = read_json(path)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the script ({exc.strerror or exc})") from None
+    except JsonInputError as exc:
+        raise ConfigError(f"{path}: the script is not usable JSON ({exc.reason})") from None
     if isinstance(data, dict) and all(isinstance(v, list) for v in data.values()):
         return ScriptedVLM(
             {str(k): [str(x) for x in v] for k, v in data.items()}, model=model or "scripted"

@@ -15,6 +15,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field
 
 from longvil.agent.records import UsageSummary
+from longvil.redact import RedactedModel
 
 BASELINE_TRACE_VERSION = 1
 
@@ -53,7 +54,7 @@ class StepOutcome(BaseModel):
     problems: list[str] = Field(default_factory=list)
 
 
-class BaselineTrace(BaseModel):
+class BaselineTrace(RedactedModel):
     version: int = BASELINE_TRACE_VERSION
     method: str
     #: how this re-implementation differs from the original (visual prompt, frame selection ...)

@@ -31,6 +31,7 @@ from longvil import __version__
 from longvil.bench.dataset import BenchSample
 from longvil.errors import LongvilError
 from longvil.io_utils import atomic_write_json
+from longvil.redact import redact_argv, redact_json, redact_text
 
 log = logging.getLogger(__name__)
 
@@ -85,14 +86,17 @@ def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcom
         for p in staging.iterdir():
             if p.name == RESULT_FILE:
                 p.unlink()
+        error = redact_text(error)
         atomic_write_json(
             staging / FAILURE_FILE,
-            {
-                "key": key,
-                "error": error,
-                "kind": "input" if isinstance(exc, LongvilError) else "internal",
-                "traceback": "" if isinstance(exc, LongvilError) else traceback.format_exc(),
-            },
+            redact_json(
+                {
+                    "key": key,
+                    "error": error,
+                    "kind": "input" if isinstance(exc, LongvilError) else "internal",
+                    "traceback": "" if isinstance(exc, LongvilError) else traceback.format_exc(),
+                }
+            ),
         )
     seconds = time.perf_counter() - t0
     target = pred_root / key
@@ -155,7 +159,7 @@ def write_run_record(pred_root: Path, config: dict[str, Any], summary: RunSummar
         "config": config,
         "versions": _versions(),
         "git_revision": git_revision(),
-        "command": [Path(sys.argv[0]).name, *sys.argv[1:]],
+        "command": redact_argv([Path(sys.argv[0]).name, *sys.argv[1:]]),
     }
     if summary is not None:
         record["summary"] = {
@@ -167,7 +171,7 @@ def write_run_record(pred_root: Path, config: dict[str, Any], summary: RunSummar
             "cost_usd": round(summary.cost_usd, 6),
             "seconds": round(summary.seconds, 3),
         }
-    atomic_write_json(pred_root / RUN_FILE, record)
+    atomic_write_json(pred_root / RUN_FILE, redact_json(record))
 
 
 def run_benchmark(

@@ -1,10 +1,12 @@
 """A persistent request cache: sqlite under ``$LONGVIL_CACHE_DIR`` (default ``~/.cache/longvil``).
 
-Entries are keyed by the model name and the canonical request with every image replaced by its
-SHA-256 (:meth:`~longvil.vlm.base.VLMRequest.hash`) — not by the endpoint, so a local server that
-comes back on another port still hits; give two servers that serve different weights under one
-model name different ``--cache-dir`` s.  A value is
-the reply text, the model that answered and its token usage — never the request, never a key.
+Entries are keyed by the endpoint (its URL without credentials or query,
+:attr:`~longvil.vlm.base.VLM.endpoint`), the model name and the canonical request with every image
+replaced by its SHA-256 (:meth:`~longvil.vlm.base.VLMRequest.hash`) — so two servers that serve
+different weights under one model name never answer for each other (a local server that comes
+back on another port is another endpoint).  A value is the reply text (scrubbed of every secret
+by :mod:`longvil.redact`), the model that answered and its token usage — never the request,
+never a key.
 Calls with ``temperature > 0`` are not cached (each sample should be fresh) unless the request
 sets ``force_cache``.
 
@@ -15,6 +17,7 @@ processes may share one cache (``bench run --jobs N``): every access is one shor
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sqlite3
@@ -25,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from longvil.errors import ConfigError
+from longvil.redact import public_endpoint, redact_json
 from longvil.vlm.base import VLM, Usage, VLMReply, VLMRequest, extract_json
 
 CACHE_FILE = "cache.sqlite"
@@ -121,10 +125,15 @@ class CachedVLM:
     def cacheable(request: VLMRequest) -> bool:
         return request.temperature <= 0 or request.force_cache
 
+    def key(self, request: VLMRequest) -> str:
+        """The cache key of ``request``: endpoint (no credentials), model and request."""
+        return cache_key(self.inner.endpoint, request.hash(self.inner.model))
+
     def complete(self, request: VLMRequest) -> VLMReply:
         if not self.cacheable(request):
             return self.inner.complete(request)
-        key = request.hash(self.inner.model)
+        rhash = request.hash(self.inner.model)
+        key = cache_key(self.inner.endpoint, rhash)
         hit = self.cache.get(VLM_NAMESPACE, key)
         if isinstance(hit, dict) and isinstance(hit.get("text"), str):
             self.hits += 1
@@ -133,7 +142,7 @@ class CachedVLM:
                 text=text,
                 model=str(hit.get("model") or self.inner.model),
                 backend=self.inner.backend,
-                request_hash=key,
+                request_hash=rhash,
                 json=extract_json(text) if request.json_schema is not None else None,
                 usage=Usage(int(hit.get("prompt_tokens", 0)), int(hit.get("completion_tokens", 0))),
                 latency_s=0.0,
@@ -143,8 +152,15 @@ class CachedVLM:
             )
         self.misses += 1
         reply = self.inner.complete(request)
-        if reply.request_hash != key:
-            reply = replace(reply, request_hash=key)
+        if reply.request_hash != rhash:
+            reply = replace(reply, request_hash=rhash)
         if reply.text.strip():  # an empty answer is a glitch worth asking again, not a reply
-            self.cache.put(VLM_NAMESPACE, key, reply.to_record())
+            self.cache.put(VLM_NAMESPACE, key, redact_json(reply.to_record()))
         return reply
+
+
+def cache_key(endpoint: str, request_hash: str) -> str:
+    """SHA-256 of the endpoint (credentials and query dropped, whatever it is given) and the
+    request hash (which covers the model and the canonical request)."""
+    text = f"{public_endpoint(endpoint)}\n{request_hash}"
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()

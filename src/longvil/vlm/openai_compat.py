@@ -46,7 +46,7 @@ from urllib.parse import parse_qsl, urlsplit, urlunsplit
 
 from longvil.errors import BackendError, ConfigError
 from longvil.jsonio import JsonInputError, parse_json
-from longvil.redact import redact_text, register_secret, url_secrets
+from longvil.redact import public_endpoint, redact_text, register_secret, url_secrets
 from longvil.vlm.base import ImagePart, TextPart, Usage, VLMReply, VLMRequest, extract_json
 
 log = logging.getLogger(__name__)
@@ -129,11 +129,7 @@ def get_preset(name: str | None) -> Preset:
 
 def public_url(url: str) -> str:
     """A URL without user info, query or fragment (what may be written to a trace)."""
-    parts = urlsplit(url)
-    host = parts.hostname or ""
-    if parts.port is not None:
-        host = f"{host}:{parts.port}"
-    return urlunsplit((parts.scheme, host, parts.path.rstrip("/"), "", ""))
+    return public_endpoint(url)
 
 
 def is_local_url(url: str) -> bool:

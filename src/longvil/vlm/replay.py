@@ -8,13 +8,13 @@ model, endpoint, request hash and reply) or a JSON list / JSON-lines file of
 
 from __future__ import annotations
 
-import json
 import threading
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from longvil.errors import BackendError, ConfigError
+from longvil.jsonio import JsonInputError, parse_json
 from longvil.vlm.base import Usage, VLMReply, VLMRequest, extract_json
 
 
@@ -42,19 +42,24 @@ class ReplayEntry:
 def load_transcript(path: str | Path) -> list[ReplayEntry]:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as exc:
         raise ConfigError(
             f"{path}: cannot read the replay transcript ({exc.strerror or exc})"
         ) from None
     data: Any
     try:
-        data = json.loads(text)
-    except ValueError:
+        data = parse_json(raw)
+    except JsonInputError as whole:
+        lines = [ln for ln in raw.decode("utf-8", "replace").splitlines() if ln.strip()]
+        if len(lines) < 2:
+            raise ConfigError(f"{path}: not a usable replay transcript ({whole.reason})") from None
         try:
-            data = [json.loads(line) for line in text.splitlines() if line.strip()]
-        except ValueError:
-            raise ConfigError(f"{path}: a replay transcript must be JSON or JSON lines") from None
+            data = [parse_json(line) for line in lines]
+        except JsonInputError as exc:
+            raise ConfigError(
+                f"{path}: a replay transcript must be JSON or JSON lines ({exc.reason})"
+            ) from None
     if isinstance(data, dict) and isinstance(data.get("entries"), list):
         data = data["entries"]
     if not isinstance(data, list):
