@@ -21,6 +21,8 @@ body); a 10 MB reply is a plain 10 MB string, and a responder that echoes
 
 from __future__ import annotations
 
+import base64
+import contextlib
 import json
 import socket
 import struct
@@ -98,6 +100,18 @@ class RecordedRequest:
         """The bearer token the client sent (a server that echoes it is a test of redaction)."""
         auth = self.headers.get("authorization", "")
         return auth[7:] if auth.lower().startswith("bearer ") else ""
+
+    @property
+    def credentials(self) -> str:
+        """Every credential the request carried, as one text: the bearer token, the user and
+        password of HTTP basic auth, the query string (for a server that echoes them all)."""
+        auth = self.headers.get("authorization", "")
+        out = [self.api_key] if self.api_key else []
+        if auth.lower().startswith("basic "):
+            with contextlib.suppress(ValueError):
+                out.append(base64.b64decode(auth[6:]).decode("utf-8", "replace"))
+        query = urlsplit(self.path).query
+        return " ".join([*out, query] if query else out)
 
     @property
     def steps(self) -> str:
