@@ -222,13 +222,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backoff", type=float, default=0.5, metavar="S", help="first retry delay")
     p.add_argument(
         "--max-retry-after",
-        type=float,
+        type=_positive_float,
         default=60.0,
         metavar="S",
         help="longest Retry-After honoured; a longer one is cut to it (60)",
     )
     p.add_argument(
-        "--max-reply-mb", type=float, default=2.0, metavar="MB", help="reply size cap (2)"
+        "--max-reply-mb", type=_positive_float, default=2.0, metavar="MB", help="reply size cap (2)"
     )
     p.add_argument(
         "--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens"

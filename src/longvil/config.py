@@ -81,9 +81,9 @@ class VLMOptions(BaseModel):
     replay: Path | None = None
     script: Path | None = None
     #: the longest ``Retry-After`` honoured (seconds); a longer one is cut to it and said so
-    max_retry_after_s: float = Field(60.0, ge=0)
+    max_retry_after_s: float = Field(60.0, ge=0, le=3600)
     #: the largest reply body accepted (bytes)
-    max_reply_bytes: int = Field(2_000_000, ge=1024)
+    max_reply_bytes: int = Field(2_000_000, ge=1024, le=1_000_000_000)
 
     @field_serializer("base_url")
     def _public_base_url(self, url: str | None) -> str | None:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -106,3 +108,50 @@ def test_script_server_from_the_command_line(tmp_path: Path) -> None:
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+DEEP = b"[" * 1000 + b"]" * 1000
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        (DEEP, "nested deeper than"),
+        (b'[{"role": "GetPlan", "text": "x", "prompt_tokens": NaN}]', "NaN"),
+        (b'{"role": "GetPlan", "text": "x"}\n' + DEEP, "nested deeper than"),
+    ],
+)
+def test_a_transcript_that_is_not_usable_json_is_one_clear_error(
+    tmp_path: Path, content: bytes, reason: str
+) -> None:
+    path = tmp_path / "t.json"
+    path.write_bytes(content)
+    with pytest.raises(ConfigError) as err:
+        ReplayVLM(path)
+    assert str(err.value).startswith(str(path)) and reason in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_a_transcript_with_a_bom_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "t.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps([{"role": "GetPlan", "text": "hi"}]).encode())
+    assert ReplayVLM(path).complete(req("GetPlan")).text == "hi"
+
+
+def test_a_deep_script_file_is_one_clear_error(tmp_path: Path) -> None:
+    from longvil.agent.vlm_roles import build_vlm
+    from longvil.config import PipelineConfig, VLMOptions
+
+    path = tmp_path / "script.json"
+    path.write_bytes(b'{"GetPlan": ' + DEEP + b"}")
+    config = PipelineConfig(backend="scripted", vlm=VLMOptions(script=path))
+    with pytest.raises(ConfigError) as err:
+        build_vlm("scripted", config)
+    assert str(err.value).startswith(f"{path}: the script is not usable JSON (")
+    assert "nested deeper than" in str(err.value)
+    proc = subprocess.run(
+        [sys.executable, "-m", "longvil.vlm.testing", str(path)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "nested deeper than" in proc.stderr.strip().splitlines()[-1]

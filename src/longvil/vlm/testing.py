@@ -369,8 +369,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("script", help='JSON object {"GetPlan": ["reply", ...], ...}')
     p.add_argument("--port", type=int, default=0)
     args = p.parse_args(argv)
-    with open(args.script, encoding="utf-8") as f:
-        data = json.load(f)
+    from longvil.jsonio import JsonInputError, read_json
+
+    try:
+        data = read_json(args.script)
+    except OSError as exc:
+        p.error(f"{args.script}: {exc.strerror or exc}")
+    except JsonInputError as exc:
+        p.error(f"{args.script}: {exc.reason}")
     if not isinstance(data, dict) or not all(isinstance(v, list) and v for v in data.values()):
         p.error("the script must map roles to non-empty lists of replies")
     last = {str(k): str(v[-1]) for k, v in data.items()}
