@@ -151,9 +151,11 @@ def _scrub(text: str, secrets: tuple[str, ...]) -> str:
             text = text.replace(secret, MASK)
     if "://" in text:
         text = _USERINFO_RE.sub(lambda m: f"{m.group('scheme')}{MASK}@", text)
-    if "=" in text:
+    if "=" in text and ("?" in text or "&" in text):
         text = _QUERY_RE.sub(_mask_query, text)
-    return _KEYLIKE_RE.sub(MASK, text)
+    if "sk-" in text or "AIza" in text:
+        text = _KEYLIKE_RE.sub(MASK, text)
+    return text
 
 
 def _mask_query(m: re.Match[str]) -> str:

@@ -6,7 +6,8 @@
 * :class:`VLMRequest` is what a tool role asks: messages, an optional JSON schema, temperature,
   max tokens, and the role's name (for replay transcripts, the trace and test servers).
 * :meth:`VLMRequest.canonical` is the request with every image replaced by its SHA-256 — the
-  cache key and the ``request_hash`` in ``trace.json``.  No credential is ever part of it.
+  ``request_hash`` in ``trace.json`` and, with the endpoint, the cache key
+  (:func:`~longvil.vlm.cache.cache_key`).  No credential is ever part of it.
 * :class:`VLM` is the protocol every backend implements (``openai_compat``, ``replay``,
   ``scripted``; :class:`~longvil.vlm.cache.CachedVLM` wraps any of them).
 """
@@ -192,8 +193,8 @@ class VLMRequest:
         return out
 
     def hash(self, model: str = "") -> str:
-        """SHA-256 of the canonical request and the model it goes to: the cache key and the
-        ``request_hash`` of the trace (never any credential; not the endpoint either)."""
+        """SHA-256 of the canonical request and the model it goes to: the ``request_hash`` of the
+        trace (never any credential; not the endpoint either, so a trace replays anywhere)."""
         payload = {"model": model, "request": self.canonical()}
         text = json.dumps(payload, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
