@@ -180,3 +180,24 @@ def test_credentials_do_not_split_the_cache(tmp_path: Path) -> None:
         with_auth = CachedVLM(client(url), cache).complete(ask())
         assert server.count() == 1
     assert with_auth.cached and with_auth.json == plain.json
+
+
+def test_each_concurrent_call_keeps_its_own_deadline() -> None:
+    """One client, two threads: a dripping call is cut at its timeout while a quick one on the
+    same connection pool answers at once (the deadline is per call, not per client)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    script = RoleScript({"Slow": [Drip("late", 0.2)] * ATTEMPTS, "Quick": ['{"ok": 1}']})
+    with ChatServer(script) as server:
+        vlm = client(server.url)
+        with ThreadPoolExecutor(2) as pool:
+            started = time.monotonic()
+            slow = pool.submit(vlm.complete, ask("Slow"))
+            time.sleep(0.3)  # the slow call is mid-drip
+            quick = pool.submit(vlm.complete, ask("Quick")).result(timeout=10)
+            quick_s = time.monotonic() - started
+            with pytest.raises(BackendError, match="within the 1 s timeout"):
+                slow.result(timeout=10)
+            slow_s = time.monotonic() - started
+    assert quick.json == {"ok": 1} and quick_s < TIMEOUT
+    assert slow_s < ATTEMPTS * (TIMEOUT + 0.5)
