@@ -59,6 +59,13 @@ def test_registered_secrets_are_scrubbed_everywhere() -> None:
     assert redact_json(data) == {"reply": f"the key is {MASK}.", "list": [MASK, 3], "ab": "ab"}
 
 
+def test_placeholder_keys_of_local_servers_are_not_masked(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("OPENAI_API_KEY", "EMPTY")  # vLLM's convention
+    register_secret("ollama")
+    text = "none of the objects is empty; ollama answered"
+    assert redact_text(text) == text
+
+
 def test_redact_argv_masks_urls_in_both_option_forms() -> None:
     argv = ["longvil", "imitate", "--base-url", URL, f"--base-url={URL}", "v.mp4"]
     out = redact_argv(argv)

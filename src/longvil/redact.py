@@ -44,7 +44,18 @@ KEY_VARIABLES: tuple[str, ...] = (
 )
 
 #: The shortest value treated as a secret: shorter ones (``""``, ``"x"``) would mangle every text.
-MIN_SECRET_LEN = 4
+MIN_SECRET_LEN = 6
+#: Placeholder keys local servers are given (``OPENAI_API_KEY=EMPTY`` for vLLM): not secrets, and
+#: masking them would mangle every text that says "none" or "empty".
+PLACEHOLDERS = frozenset(
+    {"empty", "none", "null", "dummy", "not-needed", "no-key", "nokey", "ollama", "lm-studio",
+     "lmstudio", "changeme", "placeholder", "api-key", "apikey", "secret", "password", "token"}
+)  # fmt: skip
+
+
+def _is_secret_value(value: str) -> bool:
+    return len(value) >= MIN_SECRET_LEN and value.strip().lower() not in PLACEHOLDERS
+
 
 _SECRET_PARAM_RE = re.compile(
     r"key|token|secret|passw|pwd|sig|auth|credential|session|bearer", re.IGNORECASE
@@ -61,7 +72,7 @@ _registered: set[str] = set()
 
 def register_secret(value: str | None) -> None:
     """Scrub ``value`` from everything recorded by this process from now on."""
-    if value and len(value) >= MIN_SECRET_LEN:
+    if value and _is_secret_value(value):
         with _lock:
             _registered.add(value)
 
@@ -72,7 +83,7 @@ def registered_secrets() -> tuple[str, ...]:
         values = set(_registered)
     for var in KEY_VARIABLES:
         v = os.environ.get(var, "")
-        if len(v) >= MIN_SECRET_LEN:
+        if _is_secret_value(v):
             values.add(v)
     return tuple(sorted(values, key=len, reverse=True))
 
@@ -139,7 +150,7 @@ def redact_text(text: str, extra: Iterable[str] = ()) -> str:
 
 
 def _secrets(extra: Iterable[str]) -> tuple[str, ...]:
-    values = {s for s in extra if s and len(s) >= MIN_SECRET_LEN} | set(registered_secrets())
+    values = {s for s in extra if s and _is_secret_value(s)} | set(registered_secrets())
     return tuple(sorted(values, key=len, reverse=True))
 
 
