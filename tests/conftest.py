@@ -54,3 +54,14 @@ def sample_task() -> dict[str, Any]:
 
 def requires_shared_video() -> pytest.MarkDecorator:
     return pytest.mark.skipif(not SAMPLE_VIDEO.is_file(), reason="../shared sample video absent")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark the older slow-tier tests listed in ``tests/tiers.py`` (new tests mark themselves)."""
+    from tests.tiers import SLOW_FILES, SLOW_TESTS
+
+    for item in items:
+        path = Path(str(item.path)).resolve().relative_to(REPO).as_posix()
+        name = f"{path}::{item.originalname if isinstance(item, pytest.Function) else item.name}"
+        if path in SLOW_FILES or name in SLOW_TESTS:
+            item.add_marker(pytest.mark.slow)
