@@ -456,10 +456,9 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 def _run_bench(args: argparse.Namespace) -> int:
     from longvil.bench.dataset import load_benchmark
-    from longvil.bench.metrics import evaluate
+    from longvil.bench.pred_scores import score_finished
     from longvil.bench.report import counts_line, text_table
     from longvil.bench.runner import run_benchmark
-    from longvil.io_utils import atomic_write_json
     from longvil.methods import MethodSample
 
     if args.keyframes:
@@ -503,8 +502,9 @@ def _run_bench(args: argparse.Namespace) -> int:
     for o in summary.outcomes:
         if not o.ok:
             print(f"  failed: {o.key}: {o.error}")
-    ev = evaluate(samples, args.out, "strict", args.method)
-    atomic_write_json(Path(args.out) / "scores.json", ev.to_json())
+    ev = score_finished(args.data, args.out, args.method)  # every finished sample in PRED
+    if len(ev.samples) > summary.total:
+        print(f"scores of all {len(ev.samples)} finished video(s) in {args.out}:")
     print(text_table([(ev.name, ev.summary)]), end="")
     print(counts_line(ev.counts, ev.mode))
     print(
@@ -970,9 +970,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LongvilError as exc:
         print(f"longvil: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C: 130; SIGTERM (bench run): 143
         print("longvil: interrupted", file=sys.stderr)
-        return 130
+        return int(getattr(exc, "exit_code", 130))
     except BrokenPipeError:
         return 0
 

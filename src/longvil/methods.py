@@ -125,6 +125,12 @@ class MethodSample:
         )
         # Only now, with the method's outputs written, does the ground truth enter: the report.
         from longvil.bench.run_report import write_run_report
+        from longvil.bench.runner import published_folder
 
-        write_run_report(out_dir, sample.task, title=getattr(sample, "key", None))
+        write_run_report(
+            out_dir,
+            sample.task,
+            title=getattr(sample, "key", None),
+            location=published_folder(out_dir),
+        )
         return run.calls, run.cost_usd

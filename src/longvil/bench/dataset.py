@@ -9,9 +9,9 @@ tolerated with a warning — the shared sample has no complex video.
 
 from __future__ import annotations
 
-import json
 import logging
 import re
+import unicodedata
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +20,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator
 
 from longvil.errors import DatasetError
+from longvil.jsonio import JsonInputError, read_json
 
 log = logging.getLogger(__name__)
 
@@ -27,8 +28,34 @@ Condition = Literal["clean", "complex"]
 CONDITIONS: tuple[Condition, ...] = ("clean", "complex")
 
 
+#: The longest sample id: ``<id>_complex`` must stay a valid folder name (255 bytes) with room.
+MAX_ID_BYTES = 200
+
+
+def id_problem(text: str) -> str | None:
+    """Why ``text`` cannot name a prediction folder (``PRED/<id>_<condition>/``), or ``None``.
+
+    An id becomes one path component under ``PRED``: no separator, no ``..``, not absolute, no
+    control characters, not empty, at most :data:`MAX_ID_BYTES` bytes of UTF-8.
+    """
+    if not text.strip():
+        return "is empty"
+    bad = next((c for c in text if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp")), None)
+    if bad is not None:
+        return f"holds a control character (U+{ord(bad):04X})"
+    if "/" in text or "\\" in text:
+        return "holds a path separator"
+    if ".." in text:
+        return "holds '..'"
+    if text == ".":
+        return "is '.'"
+    if len(text.encode("utf-8")) > MAX_ID_BYTES:
+        return f"is longer than {MAX_ID_BYTES} bytes"
+    return None
+
+
 class Position(BaseModel):
-    model_config = ConfigDict(extra="allow")
+    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
 
     x: float
     y: float
@@ -38,7 +65,7 @@ class Position(BaseModel):
 class TaskSample(BaseModel):
     """One task file, in the published format (unknown extra fields are kept)."""
 
-    model_config = ConfigDict(extra="allow", populate_by_name=True)
+    model_config = ConfigDict(extra="allow", populate_by_name=True, allow_inf_nan=False)
 
     id: str
     object_list: list[str]
@@ -57,6 +84,14 @@ class TaskSample(BaseModel):
     def raw(self) -> dict[str, Any]:
         """The file's JSON as read (the official metric mode scores it exactly as upstream does)."""
         return self._raw or self.to_json()
+
+    @field_validator("id")
+    @classmethod
+    def _id(cls, v: str) -> str:
+        problem = id_problem(v)
+        if problem is not None:
+            raise ValueError(f"sample id {v[:80]!r} {problem} (it names a folder under PRED)")
+        return v
 
     @field_validator("level", mode="before")
     @classmethod
@@ -134,17 +169,13 @@ def load_task(path: str | Path) -> TaskSample:
     """Read and validate one task file; a bad file raises :class:`DatasetError` naming the field."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = read_json(path)
     except FileNotFoundError:
         raise DatasetError(path, "no such file") from None
     except OSError as exc:
         raise DatasetError(path, f"cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise DatasetError(path, "not UTF-8 text") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DatasetError(path, f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except JsonInputError as exc:
+        raise DatasetError(path, exc.reason) from None
     if not isinstance(data, dict):
         raise DatasetError(path, f"expected a JSON object, found {type(data).__name__}")
     return validate_task(data, path)
@@ -158,7 +189,9 @@ def validate_task(data: dict[str, Any], path: str | Path = "<sample>") -> TaskSa
     except ValidationError as exc:
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or None
-        raise DatasetError(path, err["msg"].lower(), field=field) from None
+        cause = (err.get("ctx") or {}).get("error")
+        reason = str(cause) if isinstance(cause, ValueError) else err["msg"].lower()
+        raise DatasetError(path, reason, field=field) from None
     missing = [o for o in task.object_list if task.positions and o not in task.positions]
     if missing:
         raise DatasetError(path, f"no position for {missing[0]!r}", field="positions")

@@ -13,7 +13,6 @@ missing predictions, which upstream never sees, are excluded too.  Both are coun
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -25,6 +24,7 @@ import numpy as np
 from longvil.bench.dataset import BenchSample, TaskSample
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
+from longvil.jsonio import JsonInputError, read_json
 from longvil.program.compile import actions_of_text, parse_atomic_action
 from longvil.program.dsl import join_blocks
 from longvil.world.official import UpstreamUndefined, score_official
@@ -81,17 +81,11 @@ class PredictionUnreadable(Exception):
 
 def read_prediction(path: Path) -> Any:
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise PredictionUnreadable(f"{RESULT_FILE} is not UTF-8 text") from None
+        return read_json(path)
     except OSError as exc:
         raise PredictionUnreadable(f"cannot read {RESULT_FILE}: {exc.strerror or exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PredictionUnreadable(
-            f"{RESULT_FILE} is not valid JSON ({exc.msg} at line {exc.lineno})"
-        ) from None
+    except JsonInputError as exc:
+        raise PredictionUnreadable(f"{RESULT_FILE}: {exc.reason}") from None
 
 
 def prediction_blocks(pred: Any) -> list[str]:
@@ -108,9 +102,17 @@ def prediction_blocks(pred: Any) -> list[str]:
     return code
 
 
+class AmbiguousPrediction(DatasetError):
+    """A prediction folder holding more than one ``Result.json`` (several model sub-folders)."""
+
+
 def find_prediction(pred_root: Path, sample: BenchSample, single_condition: bool) -> Path | None:
     """``PRED/<id>_<condition>/Result.json``; also the upstream ``PRED/<id>_<condition>/<model>/``
-    layout, and ``PRED/<id>/Result.json`` for a task with a single condition."""
+    layout, and ``PRED/<id>/Result.json`` for a task with a single condition.
+
+    Raises :class:`AmbiguousPrediction` when the folder holds no ``Result.json`` of its own but
+    several model sub-folders do: which one to score is the user's choice, not ours.
+    """
     folder = pred_root / sample.key
     direct = folder / RESULT_FILE
     if direct.is_file():
@@ -119,6 +121,13 @@ def find_prediction(pred_root: Path, sample: BenchSample, single_condition: bool
         nested = sorted(folder.glob(f"*/{RESULT_FILE}"))
         if len(nested) == 1:
             return nested[0]
+        if len(nested) > 1:
+            models = ", ".join(p.parent.name for p in nested[:4])
+            raise AmbiguousPrediction(
+                folder,
+                f"ambiguous: {len(nested)} predictions in model sub-folders ({models}); "
+                "point --pred at one model's folders",
+            )
     if single_condition:
         bare = pred_root / sample.id / RESULT_FILE
         if bare.is_file():

@@ -6,38 +6,57 @@ either complete or absent.  A killed run leaves at most staging folders, which t
 removes; finished samples (``Result.json``, or ``failure.json`` for a recorded failure) are skipped,
 so a restarted run ends exactly as an uninterrupted one.  A failing sample records its error in
 ``PRED/<key>/failure.json`` and the others go on.
+
+One run owns ``PRED`` at a time (:mod:`longvil.bench.lock`); Ctrl-C or ``SIGTERM`` cancels what is
+queued, stops the workers (:mod:`longvil.bench.pool`), removes the staging folders and keeps what
+finished; so does a full disk, which is never recorded as a sample's failure.  Every path the
+runner writes, moves or deletes is checked to lie directly inside ``PRED``.  Each invocation is
+appended to ``PRED/run.json`` (:mod:`longvil.bench.run_record`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import os
-import platform
 import shutil
-import subprocess
 import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from longvil import __version__
 from longvil.bench.dataset import BenchSample
+from longvil.bench.lock import PredLock
+from longvil.bench.pool import children, sigterm_as_interrupt, stop_workers, worker_init
+from longvil.bench.run_record import (
+    RUN_FILE,
+    Invocation,
+    RunCounts,
+    new_invocation,
+    read_run_record,
+)
+from longvil.bench.run_record import write_run_record as _write_record
 from longvil.errors import LongvilError
-from longvil.io_utils import atomic_write_json
+from longvil.io_utils import (
+    OutputError,
+    atomic_write_json,
+    child_path,
+    ensure_writable_dir,
+    is_disk_full,
+    output_error,
+)
+from longvil.jsonio import read_json
 
 log = logging.getLogger(__name__)
 
 STAGING = ".staging"
 FAILURE_FILE = "failure.json"
 RESULT_FILE = "Result.json"
-RUN_FILE = "run.json"
+__all__ = ["FAILURE_FILE", "RESULT_FILE", "RUN_FILE", "STAGING", "run_benchmark", "run_sample"]
 
 
 @dataclass
@@ -50,6 +69,7 @@ class SampleOutcome:
     cost_usd: float = 0.0
     seconds: float = 0.0
     error: str = ""
+    kind: str = ""  # of a failure: ``input`` (a LongvilError) or ``internal``
 
 
 #: ``run_one(sample, staging_dir) -> (calls, cost_usd)``: writes the sample's files (at least
@@ -67,39 +87,78 @@ def sample_state(pred_root: Path, key: str) -> str:
     return "todo"
 
 
+def published_folder(staging_dir: Path) -> Path:
+    """Where the staging folder ``PRED/.staging/<key>`` is published: ``PRED/<key>``."""
+    staging_dir = Path(staging_dir)
+    if staging_dir.parent.name != STAGING:
+        return staging_dir
+    return staging_dir.parent.parent / staging_dir.name
+
+
+def _disk_full(pred_root: Path, key: str, exc: OSError) -> OutputError:
+    return OutputError(f"{pred_root}: {exc.strerror or exc} (while writing {key})", 1)
+
+
+def _publish(staging: Path, target: Path) -> None:
+    """Replace ``target`` by ``staging`` without a moment where half of either is visible: an
+    earlier folder (a recorded failure being retried) is first renamed aside, then removed."""
+    old = staging.with_name(staging.name + ".old")
+    if target.exists() or target.is_symlink():
+        os.replace(target, old)
+    os.replace(staging, target)
+    if old.exists():
+        shutil.rmtree(old, ignore_errors=True)
+
+
 def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcome:
     """Run one sample in its staging folder and publish it with a single rename."""
     key = sample.key
-    staging = pred_root / STAGING / key
-    if staging.exists():
-        shutil.rmtree(staging)
-    staging.mkdir(parents=True)
-    t0 = time.perf_counter()
-    calls, cost, error = 0, 0.0, ""
+    target = child_path(pred_root, key)
+    staging = child_path(pred_root / STAGING, key)
     try:
-        calls, cost = fn(sample, staging)
-        if not (staging / RESULT_FILE).is_file():
-            raise LongvilError(f"the method wrote no {RESULT_FILE}")
-    except Exception as exc:  # one sample's failure must not stop the benchmark
-        error = str(exc) if isinstance(exc, LongvilError) else f"{type(exc).__name__}: {exc}"
-        for p in staging.iterdir():
-            if p.name == RESULT_FILE:
-                p.unlink()
-        atomic_write_json(
-            staging / FAILURE_FILE,
-            {
-                "key": key,
-                "error": error,
-                "kind": "input" if isinstance(exc, LongvilError) else "internal",
-                "traceback": "" if isinstance(exc, LongvilError) else traceback.format_exc(),
-            },
-        )
-    seconds = time.perf_counter() - t0
-    target = pred_root / key
-    if target.exists():
-        shutil.rmtree(target)
-    os.replace(staging, target)
-    return SampleOutcome(key, not error, calls, cost, seconds, error)
+        if staging.exists():
+            shutil.rmtree(staging)
+        staging.mkdir(parents=True)
+    except OSError as exc:
+        raise (
+            _disk_full(pred_root, key, exc) if is_disk_full(exc) else output_error(staging, exc)
+        ) from None
+    t0 = time.perf_counter()
+    calls, cost, error, kind = 0, 0.0, "", ""
+    try:
+        try:
+            calls, cost = fn(sample, staging)
+            if not (staging / RESULT_FILE).is_file():
+                raise LongvilError(f"the method wrote no {RESULT_FILE}")
+        except OSError as exc:
+            if is_disk_full(exc):
+                raise
+            error, kind = f"{type(exc).__name__}: {exc}", "internal"
+        except Exception as exc:  # one sample's failure must not stop the benchmark
+            error = str(exc) if isinstance(exc, LongvilError) else f"{type(exc).__name__}: {exc}"
+            kind = "input" if isinstance(exc, LongvilError) else "internal"
+        if error:
+            for p in staging.iterdir():
+                if p.name == RESULT_FILE:
+                    p.unlink()
+            atomic_write_json(
+                staging / FAILURE_FILE,
+                {
+                    "key": key,
+                    "error": error,
+                    "kind": kind,
+                    "traceback": "" if kind == "input" else traceback.format_exc(),
+                },
+            )
+        seconds = time.perf_counter() - t0
+        _publish(staging, target)
+    except OSError as exc:
+        # A full disk is nobody's sample's fault: nothing is recorded, the sample stays to do.
+        shutil.rmtree(staging, ignore_errors=True)
+        if is_disk_full(exc):
+            raise _disk_full(pred_root, key, exc) from None
+        raise output_error(target, exc) from None
+    return SampleOutcome(key, not error, calls, cost, seconds, error, kind)
 
 
 def run_sample(fn: SampleFn, sample: BenchSample, pred_root: str | Path) -> SampleOutcome:
@@ -118,56 +177,52 @@ class RunSummary:
     cost_usd: float
     seconds: float
     outcomes: list[SampleOutcome] = field(default_factory=list)
+    ended: str = "completed"
 
-
-def _versions() -> dict[str, str]:
-    out = {"longvil": __version__, "python": platform.python_version()}
-    for pkg in ("numpy", "opencv-contrib-python", "mediapipe", "openai", "pybullet", "pydantic"):
-        with contextlib.suppress(metadata.PackageNotFoundError):
-            out[pkg] = metadata.version(pkg)
-    return out
-
-
-def git_revision() -> str | None:
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=True,
-        ).stdout.strip()
-        return out + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
+    def counts(self) -> RunCounts:
+        finished = self.skipped + self.done + self.failed
+        return RunCounts(
+            samples=self.total,
+            skipped_as_finished=self.skipped,
+            done=self.done,
+            failed=self.failed,
+            calls=self.calls,
+            cost_usd=round(self.cost_usd, 6),
+            seconds=round(self.seconds, 3),
+            ended=self.ended,
+            not_run=self.total - finished,
+        )
 
 
 def write_run_record(pred_root: Path, config: dict[str, Any], summary: RunSummary | None) -> None:
-    record: dict[str, Any] = {
-        "config": config,
-        "versions": _versions(),
-        "git_revision": git_revision(),
-        "command": [Path(sys.argv[0]).name, *sys.argv[1:]],
-    }
-    if summary is not None:
-        record["summary"] = {
-            "samples": summary.total,
-            "skipped_as_finished": summary.skipped,
-            "done": summary.done,
-            "failed": summary.failed,
-            "calls": summary.calls,
-            "cost_usd": round(summary.cost_usd, 6),
-            "seconds": round(summary.seconds, 3),
-        }
-    atomic_write_json(pred_root / RUN_FILE, record)
+    """Append one invocation (with ``summary`` when it ended) to ``pred_root/run.json``."""
+    inv = new_invocation(config)
+    inv.summary = summary.counts() if summary is not None else None
+    _append_invocation(pred_root, inv, replace_last=False)
+
+
+def _append_invocation(pred_root: Path, inv: Invocation, replace_last: bool) -> None:
+    record = read_run_record(pred_root)
+    if replace_last and record.invocations:
+        record.invocations[-1] = inv
+    else:
+        record.invocations.append(inv)
+    _write_record(pred_root, record)
+
+
+def _todo(
+    samples: Sequence[BenchSample], pred_root: Path, retry_failed: bool
+) -> tuple[list[BenchSample], int]:
+    todo: list[BenchSample] = []
+    skipped = 0
+    for s in samples:
+        child_path(pred_root, s.key)  # refuse before any work, not half-way
+        state = sample_state(pred_root, s.key)
+        if state == "done" or (state == "failed" and not retry_failed):
+            skipped += 1
+        else:
+            todo.append(s)
+    return todo, skipped
 
 
 def run_benchmark(
@@ -179,24 +234,39 @@ def run_benchmark(
     progress: bool = True,
     config: dict[str, Any] | None = None,
 ) -> RunSummary:
-    """Run ``fn`` over every sample not yet finished under ``pred_root``."""
+    """Run ``fn`` over every sample not yet finished under ``pred_root``.
+
+    Raises :class:`~longvil.bench.lock.LockedError` when another run owns ``pred_root``,
+    :class:`~longvil.io_utils.OutputError` when it cannot be written (before any work) or the
+    disk fills up (what finished is kept), ``KeyboardInterrupt`` on Ctrl-C and
+    :class:`~longvil.bench.pool.Terminated` on ``SIGTERM`` (queued samples cancelled, workers
+    stopped, staging removed).
+    """
+    pred_root = ensure_writable_dir(Path(pred_root))
+    with PredLock(pred_root), sigterm_as_interrupt():
+        return _run_locked(samples, pred_root, fn, jobs, retry_failed, progress, config or {})
+
+
+def _run_locked(
+    samples: Sequence[BenchSample],
+    pred_root: Path,
+    fn: SampleFn,
+    jobs: int,
+    retry_failed: bool,
+    progress: bool,
+    config: dict[str, Any],
+) -> RunSummary:
     from tqdm import tqdm
 
-    pred_root = Path(pred_root)
-    pred_root.mkdir(parents=True, exist_ok=True)
     staging = pred_root / STAGING
     if staging.exists():
         shutil.rmtree(staging)  # leftovers of a killed run; never visible as results
-    config = config or {}
-    write_run_record(pred_root, config, None)
-    todo: list[BenchSample] = []
-    skipped = 0
-    for s in samples:
-        state = sample_state(pred_root, s.key)
-        if state == "done" or (state == "failed" and not retry_failed):
-            skipped += 1
-        else:
-            todo.append(s)
+    todo, skipped = _todo(samples, pred_root, retry_failed)
+    invocation = new_invocation(config)
+    try:
+        _append_invocation(pred_root, invocation, replace_last=False)
+    except OSError as exc:
+        raise output_error(pred_root / RUN_FILE, exc) from None
     summary = RunSummary(len(samples), skipped, 0, 0, 0, 0.0, 0.0)
     t0 = time.perf_counter()
     bar = tqdm(
@@ -221,33 +291,83 @@ def run_benchmark(
         bar.update(1)
         bar.set_postfix(failed=summary.failed, calls=summary.calls, cost=f"${summary.cost_usd:.3f}")
 
+    stopped_by: BaseException | None = None
     try:
         if jobs <= 1 or len(todo) <= 1:
             for s in todo:
                 record(_run_one(fn, s, pred_root))
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                pending: set[Future[SampleOutcome]] = {
-                    pool.submit(_run_one, fn, s, pred_root) for s in todo
-                }
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        record(fut.result())
+            _run_pool(fn, todo, pred_root, jobs, record)
+    except BaseException as exc:
+        stopped_by = exc
+        summary.ended = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
+        shutil.rmtree(staging, ignore_errors=True)  # what was in flight is not kept
+        if isinstance(exc, KeyboardInterrupt):
+            finished = summary.skipped + summary.done + summary.failed
+            log.warning(
+                "stopped: %d finished sample(s) kept in %s, %d not run; the same command "
+                "goes on from there",
+                finished,
+                pred_root,
+                summary.total - finished,
+            )
+        if isinstance(exc, OutputError) and exc.exit_code == 1:
+            finished = summary.skipped + summary.done + summary.failed
+            raise OutputError(
+                f"{exc}; stopped: {finished} finished sample(s) kept, "
+                f"{summary.total - finished} not run",
+                1,
+            ) from None
+        raise
     finally:
         bar.close()
         if staging.is_dir() and not any(staging.iterdir()):
-            staging.rmdir()
+            with contextlib.suppress(OSError):
+                staging.rmdir()
         summary.seconds = time.perf_counter() - t0
-        write_run_record(pred_root, config, summary)
+        invocation.summary = summary.counts()
+        try:
+            _append_invocation(pred_root, invocation, replace_last=True)
+        except OSError as exc:
+            if stopped_by is None:
+                raise output_error(pred_root / RUN_FILE, exc) from None
+            log.warning("%s not updated: %s", pred_root / RUN_FILE, exc.strerror or exc)
     return summary
+
+
+def _run_pool(
+    fn: SampleFn,
+    todo: Sequence[BenchSample],
+    pred_root: Path,
+    jobs: int,
+    record: Callable[[SampleOutcome], None],
+) -> None:
+    """Run ``todo`` on ``jobs`` worker processes; on any exception (Ctrl-C, SIGTERM, a full
+    disk) cancel what is queued and stop the workers before it propagates."""
+    before = children()
+    pool = ProcessPoolExecutor(
+        max_workers=min(jobs, len(todo)), initializer=worker_init, initargs=(os.getpid(),)
+    )
+    try:
+        pending: set[Future[SampleOutcome]] = {
+            pool.submit(_run_one, fn, s, pred_root) for s in todo
+        }
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                record(fut.result())
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        stop_workers(children() - before)
+        raise
+    pool.shutdown(wait=True)
 
 
 def failures(pred_root: Path) -> list[dict[str, Any]]:
     out = []
     for f in sorted(pred_root.glob(f"*/{FAILURE_FILE}")):
         try:
-            out.append(json.loads(f.read_text(encoding="utf-8")))
-        except (OSError, json.JSONDecodeError):
+            out.append(read_json(f))
+        except (OSError, ValueError):
             out.append({"key": f.parent.name, "error": "unreadable failure record"})
     return out
