@@ -167,7 +167,7 @@ def test_signal_stops_the_run_at_once(
                 os.killpg(proc.pid, sig)  # what a terminal's Ctrl-C does
             else:
                 os.kill(proc.pid, sig)  # what `kill PID`, systemd or a scheduler does
-            out, err = proc.communicate(timeout=10)
+            _, err = proc.communicate(timeout=10)
             elapsed = time.monotonic() - t0
         finally:
             if proc.poll() is None:
@@ -200,7 +200,7 @@ def test_two_runs_into_one_pred_lose_and_duplicate_nothing(
             wait_for(lambda: server.count("GetPlan") >= 1, 240, first)
             second = subprocess.run(command(data, pred, server.url), env=env, capture_output=True,
                                     text=True, timeout=120)  # fmt: skip
-            out, err = first.communicate(timeout=300)
+            _, err = first.communicate(timeout=300)
         finally:
             if first.poll() is None:
                 os.killpg(first.pid, signal.SIGKILL)
@@ -219,6 +219,8 @@ def test_two_runs_into_one_pred_lose_and_duplicate_nothing(
         assert {"plan.json", "program.py", "trace.json", "report.html"} <= {
             p.name for p in result.parent.iterdir()
         }
+        report = (result.parent / "report.html").read_text(encoding="utf-8")
+        assert str(result.parent) in report and ".staging" not in report  # its final folder
     assert_nothing_half_published(pred)
     third = subprocess.run(command(data, pred, "http://127.0.0.1:9/v1"), env=env,
                            capture_output=True, text=True, timeout=120)  # fmt: skip

@@ -34,11 +34,20 @@ def finished_samples(data_root: Path, pred_root: Path) -> list[BenchSample]:
     return [s for s in load_benchmark(data_root) if sample_state(pred_root, s.key) != "todo"]
 
 
+def _generic(record: dict[str, object]) -> str:
+    """A failure's first line with its sample's id written ``<id>``, so that one cause met by
+    many samples (a bad key, a path pattern) is counted once."""
+    error = (str(record.get("error", "")).strip() or "?").splitlines()[0][:300]
+    key = str(record.get("key", ""))
+    sid = key.rsplit("_", 1)[0] if key.endswith(("_clean", "_complex")) else key
+    return error.replace(sid, "<id>") if sid else error
+
+
 def failures_summary(pred_root: Path, limit: int = 3) -> tuple[str, bool]:
-    """``'5 × BackendError: ...; 1 × ...'`` over ``PRED/*/failure.json``, and whether every
+    """``'5 × <error>; 1 × <error>'`` over ``PRED/*/failure.json``, and whether every
     failure is the input's (a :class:`LongvilError`) rather than ours."""
     records = failures(pred_root)
-    errors = Counter(str(r.get("error", "?")).splitlines()[0][:200] for r in records)
+    errors = Counter(_generic(r) for r in records)
     parts = [f"{n} × {e}" for e, n in errors.most_common(limit)]
     if len(errors) > limit:
         parts.append(f"{len(errors) - limit} other error(s)")
