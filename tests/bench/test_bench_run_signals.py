@@ -173,6 +173,7 @@ def test_signal_stops_the_run_at_once(
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
+        print(f"{signal.Signals(sig).name}: the run ended {elapsed:.2f} s after the signal")
         assert elapsed < 10
         assert proc.returncode == code, err
         assert "Traceback" not in err and "interrupted" in err
