@@ -364,10 +364,14 @@ def _run_pool(
 
 
 def failures(pred_root: Path) -> list[dict[str, Any]]:
-    out = []
+    """Every ``PRED/*/failure.json`` (an unreadable one as such, never an exception)."""
+    out: list[dict[str, Any]] = []
     for f in sorted(pred_root.glob(f"*/{FAILURE_FILE}")):
         try:
-            out.append(read_json(f))
+            record = read_json(f)
         except (OSError, ValueError):
-            out.append({"key": f.parent.name, "error": "unreadable failure record"})
+            record = None
+        if not isinstance(record, dict):
+            record = {"key": f.parent.name, "error": "unreadable failure record"}
+        out.append(record)
     return out
