@@ -206,6 +206,7 @@ def test_a_read_only_output_location_is_refused_before_the_work(
     assert len(lines) == 1 and "Read-only file system" in lines[0] and str(mnt) in lines[0]
 
 
+@pytest.mark.slow  # twelve samples in a subprocess: ~10 s on a loaded machine
 def test_a_disk_filling_up_mid_run_stops_with_one_line_and_keeps_what_finished(
     tmp_path: Path, sample_task: dict[str, Any]
 ) -> None:
