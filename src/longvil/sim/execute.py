@@ -30,19 +30,21 @@ from pathlib import Path
 from typing import Any
 
 from longvil.bench.dataset import TaskSample
-from longvil.domain import Action, Op, Relation
-from longvil.errors import DatasetError, PreconditionError, ProgramError, SimulationError
-from longvil.program.compile import LocatedAction, interpret_prefix
+from longvil.domain import Action, Op
+from longvil.errors import (
+    ConfigError,
+    DatasetError,
+    PreconditionError,
+    ProgramError,
+    SimulationError,
+)
+from longvil.program.compile import interpret_prefix
 from longvil.program.dsl import Call, GetPos, MoveTo, join_blocks, parse_prefix
+from longvil.robot import PhysicalState, Robot, RobotFailure, look_ahead, robot_problems
 from longvil.sim._pybullet import pb
-from longvil.sim.readback import PhysicalState, read_state
-from longvil.sim.robot import Robot, RobotFailure, Touch
+from longvil.sim.panda import Panda, Touch
 from longvil.sim.scene import build_scene
 from longvil.world.strict import POSITION_TOLERANCE, StrictWorld, WorldState, state_differences
-
-#: steps to let the scene come to rest before reading it back
-SETTLE_STEPS = 240
-REST_SPEED = 0.005  # m/s
 
 
 @dataclass(frozen=True)
@@ -150,51 +152,6 @@ def _check_positions(task: TaskSample) -> None:
         raise DatasetError(task.id, f"no position for {', '.join(missing)}", "positions")
 
 
-def _settle(robot: Robot) -> None:
-    bodies = list(robot.scene.bodies.values())
-    for _ in range(10):  # at least a few steps: contacts exist only once the engine has run
-        pb.stepSimulation(physicsClientId=robot.client)
-        robot.motion.steps += 1
-    for _ in range(SETTLE_STEPS // 10):
-        moving = False
-        for b in bodies:
-            v, _ = pb.getBaseVelocity(b, physicsClientId=robot.client)
-            if max(abs(c) for c in v) > REST_SPEED:
-                moving = True
-                break
-        if not moving:
-            return
-        for _ in range(10):
-            pb.stepSimulation(physicsClientId=robot.client)
-            robot.motion.steps += 1
-            if robot.on_step is not None:
-                robot.on_step(robot)
-
-
-def _filled_later(located: list[LocatedAction], k: int) -> set[str]:
-    """Containers that an ``into`` after action ``k`` fills further (the executor knows the
-    whole program, so the arm packs those tightly and leaves room) — unless the object put
-    in now is to be picked up again: that one is given room for the fingers."""
-    held = next(
-        (la.action.obj for la in reversed(located[: k + 1]) if la.action.op is Op.PICK), None
-    )
-    if any(la.action.op is Op.PICK and la.action.obj == held for la in located[k + 1 :]):
-        return set()
-    return {
-        la.action.obj
-        for la in located[k + 1 :]
-        if la.action.op is Op.PLACE and la.action.rel is Relation.INTO and la.action.obj
-    }
-
-
-def _picked_again(located: list[LocatedAction], k: int) -> bool:
-    """Is the object held at action ``k`` picked up again after it?"""
-    held = next(
-        (la.action.obj for la in reversed(located[: k + 1]) if la.action.op is Op.PICK), None
-    )
-    return any(la.action.op is Op.PICK and la.action.obj == held for la in located[k + 1 :])
-
-
 StepCallback = Callable[[int, int], None]
 
 
@@ -206,16 +163,25 @@ def execute_program(
     size: tuple[int, int] = (480, 270),
     fps: float = 24.0,
     on_action: StepCallback | None = None,
+    robot: Robot[Any] | None = None,
 ) -> Execution:
-    """Run ``program`` on the task's scene; ``video``: also write an MP4 of the run."""
+    """Run ``program`` on the task's scene; ``video``: also write an MP4 of the run.
+
+    ``robot``: any :class:`~longvil.robot.Robot` already standing at the task's scene (a real
+    arm's driver, another simulator); by default the simulated Panda on a PyBullet scene built
+    from the task's ``positions``.  A video is recorded only of the simulated Panda.
+    """
     from longvil.sim.execution_video import ExecutionVideo
 
     _check_positions(task)
     t0 = time.perf_counter()
-    parsed, parse_error = parse_prefix(program)
-    located, interp_error = interpret_prefix(parsed)
-    program_error: ProgramError | None = interp_error if interp_error is not None else parse_error
-    symbolic, _ = symbolic_prediction(task, [la.action for la in located])
+    if robot is not None:
+        problems = robot_problems(robot)
+        if problems:
+            raise TypeError(f"{type(robot).__name__} is not a Robot: {'; '.join(problems)}")
+        if video is not None:
+            raise ConfigError("a video is recorded only of the simulated Panda (robot=None)")
+        return _walk(task, program, robot, [], on_action, t0)
     client = pb.connect(pb.DIRECT)
     if client < 0:  # pragma: no cover - PyBullet failure
         raise SimulationError("cannot start a PyBullet client")
@@ -224,122 +190,111 @@ def execute_program(
         scene = build_scene(client, task)
         if video is not None:
             recorder = ExecutionVideo(Path(video), client, size, fps)
-        robot = Robot(scene, visual=recorder is not None, on_step=recorder)
-        _settle(robot)
+        panda = Panda(scene, visual=recorder is not None, on_step=recorder)
+        panda.settle()
         if recorder is not None:
-            recorder.still(robot, 0.6)
-        errors: list[Issue] = []
-        steps: list[StepRecord] = []
-        live = StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
-        env: dict[str, tuple[str, Any]] = {}
-        k = 0  # the next atomic action
-        t_action, s_action = time.perf_counter(), robot.motion.steps
-        stopped = False
-        for st in parsed.statements:
-            if k >= len(located) and not isinstance(st, GetPos):
-                break  # the statement the interpreter stopped at: program_error says why
-            la = located[k] if k < len(located) else None
-            try:
-                if isinstance(st, GetPos):
-                    env[st.var] = (st.obj, st.rel)
-                    continue
-                if isinstance(st, MoveTo):
-                    obj, rel = env[st.var] if st.var is not None else (st.obj, st.rel)
-                    assert la is not None
-                    _clone(live).apply(
-                        la.action, k, la.line
-                    )  # nothing moves for an impossible step
-                    robot.pack = _filled_later(located, k)
-                    robot.repick = _picked_again(located, k)
-                    robot.picked_later = {
-                        la_.action.obj
-                        for la_ in located[k + 1 :]
-                        if la_.action.op is Op.PICK and la_.action.obj
-                    }
-                    robot.later_into = {}
-                    for later in located[k + 1 :]:
-                        la_ = later.action
-                        if la_.op is Op.PLACE and la_.rel is Relation.INTO and la_.obj:
-                            put = next(
-                                (
-                                    p.action.obj
-                                    for p in reversed(located[: located.index(later)])
-                                    if p.action.op is Op.PICK
-                                ),
-                                None,
-                            )
-                            if put is not None:
-                                robot.later_into.setdefault(la_.obj, []).append(put)
-                    robot.more_into = {
-                        la.action.obj
-                        for la in located[k + 1 :]
-                        if la.action.op is Op.PLACE
-                        and la.action.rel is Relation.INTO
-                        and la.action.obj
-                    }
-                    assert obj is not None  # the interpreter resolved the target
-                    robot.moveto(robot.getpos(obj, rel), label=f"line {st.line}: moveto")
-                    continue
-                assert isinstance(st, Call) and la is not None
-                live.apply(la.action, k, la.line)
-                label = f"line {st.line}: {st.name}()"
-                if la.action.op is Op.PICK:
-                    robot.pick(label)
-                elif la.action.op is Op.PLACE:
-                    robot.place(label)
-                else:
-                    robot.drawer(la.action.op is Op.OPEN, label)
-            except PreconditionError as exc:
-                kind = "precondition"
-                if la is not None and any(
-                    o is not None and o not in task.object_list for o in (la.action.obj,)
-                ):
-                    kind = "unknown_object"
-                errors.append(Issue(kind, exc.reason, k, exc.line, str(la.action) if la else None))
-                stopped = True
-            except RobotFailure as exc:
-                errors.append(
-                    Issue(exc.kind, exc.reason, k, st.line, str(la.action) if la else None)
-                )
-                stopped = True
-            if stopped or isinstance(st, Call):
-                assert la is not None
-                now = time.perf_counter()
-                steps.append(
-                    StepRecord(
-                        k, la.line, str(la.action), not stopped,
-                        (robot.motion.steps - s_action) * robot.time_step, now - t_action,
-                    )
-                )  # fmt: skip
-                t_action, s_action = now, robot.motion.steps
-                k += 1
-                if on_action is not None:
-                    on_action(k, len(located))
-            if stopped:
-                break
-        if program_error is not None and not stopped:
-            errors.append(
-                Issue("program", program_error.reason, len(located), program_error.line, None)
-            )
-        if not errors:
-            try:
-                robot.retreat("the end: back off")
-            except RobotFailure as exc:
-                errors.append(Issue(exc.kind, exc.reason, None, None, None))
-        _settle(robot)
+            recorder.still(panda, 0.6)
+        result = _walk(task, program, panda, panda.touches, on_action, t0)
         if recorder is not None:
-            recorder.still(robot, 1.0)
-        held = robot.held.obj if robot.held is not None else None
-        physical = read_state(scene, held, robot.body)
-        differences = state_differences(physical.world_state(), symbolic)
-        differences += [n for n in physical.notes() if "ajar" in n]
-        warnings = robot.warnings + [n for n in physical.notes() if "ajar" not in n]
-        sim_seconds = robot.motion.seconds
-        touches = list(robot.touches)
+            recorder.still(panda, 1.0)
     finally:
         if recorder is not None:
             recorder.close()
         pb.disconnect(client)
+    result.video = str(video) if video is not None else None
+    result.wall_seconds = time.perf_counter() - t0
+    return result
+
+
+def _walk(
+    task: TaskSample,
+    program: str,
+    robot: Robot[Any],
+    touches: list[Touch],
+    on_action: StepCallback | None,
+    t0: float,
+) -> Execution:
+    """Walk ``program`` on ``robot``: strict-world checks before each action, the look-ahead
+    before each move, then back off, read the scene back and compare."""
+    parsed, parse_error = parse_prefix(program)
+    located, interp_error = interpret_prefix(parsed)
+    program_error: ProgramError | None = interp_error if interp_error is not None else parse_error
+    symbolic, _ = symbolic_prediction(task, [la.action for la in located])
+    errors: list[Issue] = []
+    steps: list[StepRecord] = []
+    live = StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
+    env: dict[str, tuple[str, Any]] = {}
+    k = 0  # the next atomic action
+    start = robot.clock()
+    t_action, c_action = time.perf_counter(), start
+    stopped = False
+    for st in parsed.statements:
+        if k >= len(located) and not isinstance(st, GetPos):
+            break  # the statement the interpreter stopped at: program_error says why
+        la = located[k] if k < len(located) else None
+        try:
+            if isinstance(st, GetPos):
+                env[st.var] = (st.obj, st.rel)
+                continue
+            if isinstance(st, MoveTo):
+                obj, rel = env[st.var] if st.var is not None else (st.obj, st.rel)
+                assert la is not None
+                _clone(live).apply(la.action, k, la.line)  # nothing moves for an impossible step
+                ahead = look_ahead(located, k)
+                assert obj is not None  # the interpreter resolved the target
+                target = robot.getpos(obj, rel, ahead=ahead)
+                robot.moveto(target, label=f"line {st.line}: moveto", ahead=ahead)
+                continue
+            assert isinstance(st, Call) and la is not None
+            live.apply(la.action, k, la.line)
+            label = f"line {st.line}: {st.name}()"
+            if la.action.op is Op.PICK:
+                robot.pick(label)
+            elif la.action.op is Op.PLACE:
+                robot.place(label)
+            elif la.action.op is Op.OPEN:
+                robot.open(label)
+            else:
+                robot.close(label)
+        except PreconditionError as exc:
+            kind = "precondition"
+            if la is not None and any(
+                o is not None and o not in task.object_list for o in (la.action.obj,)
+            ):
+                kind = "unknown_object"
+            errors.append(Issue(kind, exc.reason, k, exc.line, str(la.action) if la else None))
+            stopped = True
+        except RobotFailure as exc:
+            errors.append(Issue(exc.kind, exc.reason, k, st.line, str(la.action) if la else None))
+            stopped = True
+        if stopped or isinstance(st, Call):
+            assert la is not None
+            now, c_now = time.perf_counter(), robot.clock()
+            steps.append(
+                StepRecord(
+                    k, la.line, str(la.action), not stopped,
+                    c_now.seconds_since(c_action), now - t_action,
+                )
+            )  # fmt: skip
+            t_action, c_action = now, c_now
+            k += 1
+            if on_action is not None:
+                on_action(k, len(located))
+        if stopped:
+            break
+    if program_error is not None and not stopped:
+        errors.append(
+            Issue("program", program_error.reason, len(located), program_error.line, None)
+        )
+    if not errors:
+        try:
+            robot.retreat("the end: back off")
+        except RobotFailure as exc:
+            errors.append(Issue(exc.kind, exc.reason, None, None, None))
+    physical = robot.read_back()
+    differences = state_differences(physical.world_state(), symbolic)
+    differences += [n for n in physical.notes() if "ajar" in n]
+    warnings = robot.notes() + [n for n in physical.notes() if "ajar" not in n]
     return Execution(
         task.id,
         ok=not errors,
@@ -350,11 +305,10 @@ def execute_program(
         errors=errors,
         steps=steps,
         planned_actions=len(located),
-        touches=touches,
+        touches=list(touches),
         warnings=warnings,
-        sim_seconds=sim_seconds,
+        sim_seconds=robot.clock().seconds,
         wall_seconds=time.perf_counter() - t0,
-        video=str(video) if video is not None else None,
     )
 
 

@@ -17,7 +17,7 @@ from longvil.sim._pybullet import pb
 from longvil.sim.render import CLEAN_LIGHT, Camera, h264_writer
 
 if TYPE_CHECKING:
-    from longvil.sim.robot import Robot
+    from longvil.sim.panda.arm import Arm
 
 #: eye, target, vertical field of view (degrees)
 EXECUTION_CAMERA: tuple[tuple[float, float, float], tuple[float, float, float], float] = (
@@ -32,7 +32,7 @@ class ExecutionVideo:
     """A physics-step hook that renders and encodes frames as the run goes."""
 
     def __init__(self, path: Path, client: int, size: tuple[int, int], fps: float) -> None:
-        from longvil.sim.robot import TIME_STEP
+        from longvil.sim.panda.arm import TIME_STEP
 
         w, h = size
         self.path = path
@@ -76,12 +76,12 @@ class ExecutionVideo:
         self._writer.send(self.render())
         self.frames += 1
 
-    def __call__(self, robot: Robot) -> None:
+    def __call__(self, robot: Arm) -> None:
         self._count += 1
         if self._count % self.every == 0:
             self.capture()
 
-    def still(self, robot: Robot, seconds: float) -> None:
+    def still(self, robot: Arm, seconds: float) -> None:
         """Hold the current picture for ``seconds`` (rendered once)."""
         frame = self.render()
         for _ in range(max(1, round(seconds * self.fps))):

@@ -1,6 +1,6 @@
 """Reading the physical scene back as a symbolic state, and finding room inside containers.
 
-:func:`read_supports` says, for every object of a simulated scene, what it rests on — from the
+:func:`read_state` says, for every object of a simulated scene, what it rests on — from the
 bodies' poses and contact points, not from what the program asked for:
 
 * **inside** a container (bowl, box, or the drawer's tray at its current extension) when its centre
@@ -11,122 +11,49 @@ bodies' poses and contact points, not from what the program asked for:
   pressing hardest winning;
 * on **the floor** after falling off the table, or on **nothing** (still moving, or held).
 
-:func:`physical_state` turns that into a :class:`~longvil.world.strict.WorldState` (the drawer
-open / closed from its joint) that :func:`~longvil.world.strict.state_differences` compares with
+:meth:`PhysicalState.world_state <longvil.robot.PhysicalState.world_state>` turns that into a
+:class:`~longvil.world.strict.WorldState` (the drawer open / closed from its joint) that :func:`~longvil.world.strict.state_differences` compares with
 the strict world's prediction, the same way the benchmark compares two final states.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from longvil.robot import (
+    DRAWER_STATE_TOLERANCE,
+    TOPPLED_DEG,
+    DrawerReading,
+    ObjectReading,
+    PhysicalState,
+    SupportTag,
+    Vec3,
+)
 from longvil.sim._pybullet import pb
 from longvil.sim.catalog import Interior
-from longvil.world.strict import Support, WorldState
 
 if TYPE_CHECKING:
-    from longvil.sim.robot import Robot
     from longvil.sim.scene import Scene
 
-SupportTag = Literal["table", "on", "in", "held", "floor", "nothing"]
-Vec3 = tuple[float, float, float]
+__all__ = [
+    "DRAWER_STATE_TOLERANCE",
+    "TOPPLED_DEG",
+    "DrawerReading",
+    "ObjectReading",
+    "PhysicalState",
+    "SupportTag",
+    "body_box",
+    "interior_frame",
+    "read_state",
+]
 
 #: a contact carries an object when its normal (on the other body) points up at least this much
 SUPPORT_NORMAL = 0.5
 #: an object's centre may stick out of a container's usable floor by this much
 CONTAINER_MARGIN = 0.01
-#: the drawer counts as open (closed) within this distance of fully open (closed)
-DRAWER_STATE_TOLERANCE = 0.02
-#: an object whose up axis leans more than this is reported as toppled
-TOPPLED_DEG = 30.0
-
-
-@dataclass(frozen=True)
-class ObjectReading:
-    name: str
-    support: SupportTag
-    ref: str | None
-    position: Vec3
-    tilt_deg: float
-
-    @property
-    def toppled(self) -> bool:
-        return self.tilt_deg > TOPPLED_DEG
-
-    def to_json(self) -> dict[str, object]:
-        out: dict[str, object] = {"support": self.support}
-        if self.ref is not None:
-            out["ref"] = self.ref
-        out["position"] = [round(v, 4) for v in self.position]
-        if self.toppled:
-            out["toppled"] = True
-        return out
-
-
-@dataclass(frozen=True)
-class DrawerReading:
-    name: str
-    extension: float
-    travel: float
-
-    @property
-    def state(self) -> Literal["open", "closed", "ajar"]:
-        if self.extension >= self.travel - DRAWER_STATE_TOLERANCE:
-            return "open"
-        if self.extension <= DRAWER_STATE_TOLERANCE:
-            return "closed"
-        return "ajar"
-
-
-@dataclass(frozen=True)
-class PhysicalState:
-    objects: dict[str, ObjectReading]
-    drawers: dict[str, DrawerReading]
-    held: str | None
-
-    def world_state(self) -> WorldState:
-        """As a strict-world state (what :func:`state_differences` compares)."""
-        supports: dict[str, Support] = {}
-        for name, r in self.objects.items():
-            if r.support == "table":
-                supports[name] = Support("table", None, r.position[0], r.position[1])
-            elif r.support in ("on", "in"):
-                supports[name] = Support("on" if r.support == "on" else "in", r.ref)
-            elif r.support == "held":
-                supports[name] = Support("on", "the gripper")
-            elif r.support == "floor":
-                supports[name] = Support("on", "the floor")
-            else:
-                supports[name] = Support("on", "nothing")
-        for name in self.drawers:
-            supports[name] = Support("table", None, *self.objects[name].position[:2])
-        # a drawer that is ajar is neither open nor closed: report it as the opposite of closed
-        drawers = {n: d.state != "closed" for n, d in self.drawers.items()}
-        return WorldState(supports, self.held, drawers)
-
-    def notes(self) -> list[str]:
-        out = []
-        for d in self.drawers.values():
-            if d.state == "ajar":
-                out.append(f"{d.name} is ajar ({d.extension:.3f} m of {d.travel:.3f} m out)")
-        for r in self.objects.values():
-            if r.toppled and r.name not in self.drawers:
-                out.append(f"{r.name} toppled over ({r.tilt_deg:.0f}° from upright)")
-        return out
-
-    def to_json(self) -> dict[str, object]:
-        return {
-            "objects": {n: r.to_json() for n, r in self.objects.items()},
-            "held": self.held,
-            "drawers": {
-                n: {"state": d.state, "extension": round(d.extension, 4)}
-                for n, d in self.drawers.items()
-            },
-        }
 
 
 def body_box(scene: Scene, name: str) -> tuple[Vec3, Vec3]:
@@ -231,9 +158,3 @@ def read_state(scene: Scene, held: str | None = None, robot: int | None = None) 
         n: DrawerReading(n, scene.drawer_extension(n), d.travel) for n, d in scene.drawers.items()
     }
     return PhysicalState(objects, drawers, held)
-
-
-def read_supports(robot: Robot) -> dict[str, tuple[str, str | None]]:
-    held = robot.held.obj if robot.held is not None else None
-    state = read_state(robot.scene, held, robot.body)
-    return {n: (r.support, r.ref) for n, r in state.objects.items()}
