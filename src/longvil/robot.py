@@ -333,8 +333,9 @@ def _accepts(impl: inspect.Signature, proto: inspect.Signature) -> str | None:
 
 
 def robot_problems(robot: object) -> list[str]:
-    """What keeps ``robot`` from being a :class:`Robot`: missing methods, or methods that cannot
-    be called the way the executor calls them (by their signatures; empty: none)."""
+    """What keeps ``robot`` (an instance, or a class) from being a :class:`Robot`: missing
+    methods, or methods that cannot be called the way the executor calls them (by their
+    signatures; empty: none)."""
     problems = []
     for name in ROBOT_METHODS:
         method = getattr(robot, name, None)
@@ -345,6 +346,8 @@ def robot_problems(robot: object) -> list[str]:
             impl = inspect.signature(method)
         except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
             continue
+        if isinstance(robot, type) and inspect.isfunction(method):
+            impl = impl.replace(parameters=list(impl.parameters.values())[1:])  # self
         why = _accepts(impl, inspect.signature(getattr(Robot, name)))
         if why is not None:
             problems.append(f"{name}(): {why}")

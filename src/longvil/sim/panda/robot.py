@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from longvil.domain import Relation
-from longvil.robot import Clock, LookAhead, PhysicalState, RobotFailure
+from longvil.robot import NOTHING_AHEAD, Clock, LookAhead, PhysicalState, RobotFailure
 from longvil.sim._pybullet import pb
 from longvil.sim.kinematics import transform
 from longvil.sim.panda.arm import FINGER_MAX, FINGER_STEPS, HAND_LINK, TIME_STEP, Arm, StepHook
@@ -42,7 +42,7 @@ class Panda(Arm):
     ) -> None:
         super().__init__(scene, visual=visual, on_step=on_step)
         #: the look-ahead :meth:`getpos` and :meth:`moveto` use when given none
-        self.ahead = LookAhead()
+        self.ahead = NOTHING_AHEAD
         self.release_open = RELEASE_OPEN
 
     def _ahead(self, ahead: LookAhead | None) -> LookAhead:
