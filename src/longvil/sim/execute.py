@@ -1,23 +1,26 @@
-"""Execute a robot program on the simulated Panda and compare the outcome with the strict world.
+"""Execute a robot program on a robot (the simulated Panda by default) and compare the outcome
+with the strict world.
 
 :func:`execute_program` builds the scene of a task from its ``positions`` (PyBullet ``DIRECT``,
-no window), puts the :class:`~longvil.sim.robot.Robot` at the table and walks the program's
-statements — parsed by :func:`~longvil.program.dsl.parse_prefix`, never executed as Python:
+no window), puts the :class:`~longvil.sim.panda.Panda` at the table — or takes any
+:class:`~longvil.robot.Robot` given as ``robot`` — and walks the program's statements — parsed by
+:func:`~longvil.program.dsl.parse_prefix`, never executed as Python:
 
 * ``v=getpos(obj[, rel])`` binds ``v``; ``moveto(v)`` evaluates the target against the scene as it
   is *then* (what is held decides heights and room) and moves the arm;
 * before the arm moves for an action, the strict world checks the action's preconditions (placing
   with an empty hand, ``into`` something that is not a container, ...): such a step is reported
   with its line and nothing moves;
-* an action the arm cannot carry out (:class:`~longvil.sim.robot.RobotFailure`: unreachable,
+* each move is told what the rest of the program does (:func:`~longvil.robot.look_ahead`);
+* an action the arm cannot carry out (:class:`~longvil.robot.RobotFailure`: unreachable,
   failed grasp, collision, drawer stuck, no room) ends the run with that error.
 
-Then the arm backs off, the scene settles, and :func:`~longvil.sim.readback.read_state` reads the
-final state back from poses and contacts.  ``matches_symbolic`` says whether it equals the strict
-world's prediction for the program (same support for every object, table positions within
-:data:`~longvil.world.strict.POSITION_TOLERANCE` — the benchmark's own final-state tolerance, half
-the relation distance, while the arm's placements land within millimetres — and the drawer in the
-same state).  ``ok`` says whether the program ran to its end without an error.
+Then the arm backs off, the scene settles, and the robot reads the final state back (the Panda:
+:func:`~longvil.sim.readback.read_state`, from poses and contacts).  ``matches_symbolic`` says
+whether it equals the strict world's prediction for the program (same support for every object,
+table positions within :data:`~longvil.world.strict.POSITION_TOLERANCE` — the benchmark's own
+final-state tolerance, half the relation distance, while the arm's placements land within
+millimetres — and the drawer in the same state).  ``ok`` says whether the program ran to its end without an error.
 """
 
 from __future__ import annotations
@@ -181,7 +184,8 @@ def execute_program(
             raise TypeError(f"{type(robot).__name__} is not a Robot: {'; '.join(problems)}")
         if video is not None:
             raise ConfigError("a video is recorded only of the simulated Panda (robot=None)")
-        return _walk(task, program, robot, [], on_action, t0)
+        touches = robot.touches if isinstance(robot, Panda) else []
+        return _walk(task, program, robot, touches, on_action, t0)
     client = pb.connect(pb.DIRECT)
     if client < 0:  # pragma: no cover - PyBullet failure
         raise SimulationError("cannot start a PyBullet client")
