@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,11 +21,9 @@ from longvil.sim._pybullet import pb
 from longvil.sim.catalog import ARM_BASE_XY, ObjectSpec
 from longvil.sim.kinematics import Chain, Floats, Mat, load_chain, rpy_matrix, transform
 from longvil.sim.panda.geometry import Vec3, panda_urdf, pose_matrix, quat_of, yaw_of
+from longvil.sim.panda.values import Grasp, Target, Touch
 from longvil.sim.readback import body_box, read_state
 from longvil.sim.scene import Scene
-
-if TYPE_CHECKING:
-    from longvil.sim.panda.values import Grasp, Target, Touch
 
 StepHook = Callable[["Arm"], None]
 
