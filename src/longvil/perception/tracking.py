@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from longvil.perception import hand
+from longvil.perception.colour import ColourCast, estimate_cast
 from longvil.perception.detect import Detection, detect_objects
 from longvil.perception.objects import Appearance, appearances_for, hue_distance, learn
 from longvil.perception.segment import (
@@ -43,7 +44,7 @@ from longvil.perception.segment import (
     sleeve_mask,
     to_hsv,
 )
-from longvil.perception.table import TablePlane, estimate_table_plane
+from longvil.perception.table import TablePlane, estimate_table_plane, table_region
 
 State = Literal["present", "missing", "hidden", "unseen"]
 #: seconds a new blob must stay still, clear of the hand, to count as an arrival
@@ -195,6 +196,7 @@ class Tracking:
     touching: dict[str, npt.NDArray[np.bool_]]  # per object: its footprint under the hand
     init_frame: int
     notes: list[str]
+    colour: ColourCast = field(default_factory=ColourCast.none)
 
     def index(self, frame: int) -> int:
         """Index of the analysed frame nearest to ``frame``."""
@@ -239,6 +241,7 @@ class Tracking:
             "size": list(self.size),
             "init_frame": self.init_frame,
             "table": self.plane.describe(),
+            "colour_cast": self.colour.describe(),
             "appearances": {n: a.describe() for n, a in self.appearances.items()},
             "drawer_open_at_start": self.drawer_open_at_start,
             "notes": list(self.notes),
@@ -385,6 +388,7 @@ class Tracker:
         self.init_frame = -1
         self.plane: TablePlane | None = None
         self.obj_scale = 1.0
+        self.colour = ColourCast.none()
 
     # -- initialisation ---------------------------------------------------------------------
 
@@ -468,6 +472,11 @@ class Tracker:
     # -- per frame --------------------------------------------------------------------------
 
     def feed(self, frame: int, rgb: Image) -> None:
+        if not self.started:
+            # the video's colour cast, from the table of the first (hand-free) frame: every
+            # colour from here on is judged with it removed
+            self.colour = estimate_cast(rgb, table_region(rgb))
+        rgb = self.colour.apply(rgb)
         hsv = to_hsv(rgb)
         if not self.started:
             self._start(frame, rgb, hsv)
@@ -1058,6 +1067,7 @@ class Tracker:
             touching,
             self.init_frame,
             list(self.notes),
+            self.colour,
         )
         tr.drawer_events = timed_by_hand(tr)
         return tr

@@ -1,0 +1,148 @@
+"""Colour constancy: the video's colour cast and exposure, estimated from the scene itself.
+
+A camera's white balance, the colour temperature of the room's lights and its exposure multiply
+each colour channel by a gain (exactly so in the encoded values too, for a power-law camera
+gamma: ``(g·x)^(1/γ) = g^(1/γ)·x^(1/γ)``).  The offline backend judges colours by hue ranges and
+a skin colour, which such a gain moves: red ×1.2 / blue ×0.8 turns the sample's purple prism
+blue-ish and its red cylinder skin-coloured.  So every analysed frame is first divided by the
+cast estimated here (von Kries), and every colour is judged in that corrected space.
+
+**What is estimated, from which pixels.**  The reference is the table: in the first analysed
+frame (hand-free in LongVILBench, as the tracker assumes anyway) the table region's unclipped
+pixels, of the brighter half (its lit top, not the shadows), without the chromatic outliers (the
+objects standing on it: pixels whose chromaticity lies far from the table's median).  Their
+per-channel median is the table's colour under this video's light; the correction makes it
+neutral (the gains that equalise its channels, their mean kept, so brightness is untouched).
+Tables and cloths are near-neutral (a white lab table, a pale grey or blue cloth), so what is
+left of their own tint after the correction is small against the casts it removes.
+
+**Fallback.**  Where the table gives too few pixels (it is hidden, or not found), grey-world
+over the whole frame's unclipped pixels.  Either way a gain is limited to
+:data:`MAX_GAIN` (a stronger "cast" is a coloured table, not light), and a correction below
+:data:`MIN_CORRECTION` is not applied at all.
+
+**Exposure** is reported as the reference's mean level (0–1); it is not corrected (the
+thresholds that depend on brightness are relative to the table's level already).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+Image = npt.NDArray[np.uint8]
+Mask = npt.NDArray[np.bool_]
+
+#: a channel at or above this 8-bit level may be clipped and says nothing about the light
+CLIPPED_LEVEL = 250
+#: darker pixels (8-bit, channel mean) are too noisy and too shaded to measure the light by
+DARK_LEVEL = 40.0
+#: table pixels whose chromaticity (r, g, b sum to 1) lies further than this from the table's
+#: median chromaticity are objects or their shadows' colour fringes, not the table (the sample's
+#: table spreads ±0.006 around its median; its red cylinder lies 0.2 away)
+CHROMA_OUTLIER = 0.04
+#: fewest reference pixels, as a share of the frame, for the table to be the reference
+MIN_REFERENCE_SHARE = 0.02
+#: largest gain (or smallest, as its inverse) on one channel: beyond it the reference is a
+#: coloured table rather than a white one under coloured light (tungsten against daylight is
+#: about ×1.5 on blue)
+MAX_GAIN = 1.6
+#: corrections whose largest gain departs from 1 by less than this are not applied (a video
+#: without a cast is analysed exactly as it was shot)
+MIN_CORRECTION = 0.01
+
+
+@dataclass(frozen=True)
+class ColourCast:
+    """A video's colour cast: per-channel gains that make the reference neutral."""
+
+    gains: tuple[float, float, float]
+    source: str
+    reference_rgb: tuple[float, float, float]
+    exposure: float
+    pixels: int
+
+    @staticmethod
+    def none(source: str = "none") -> ColourCast:
+        return ColourCast((1.0, 1.0, 1.0), source, (0.0, 0.0, 0.0), 0.0, 0)
+
+    @property
+    def applied(self) -> bool:
+        return max(abs(g - 1.0) for g in self.gains) >= MIN_CORRECTION
+
+    @property
+    def cast(self) -> tuple[float, float, float]:
+        """The cast itself (the inverse of the correction), as channel gains."""
+        r, g, b = (1.0 / x for x in self.gains)
+        return (r, g, b)
+
+    def apply(self, rgb: Image) -> Image:
+        """``rgb`` with the cast removed (the same array when no correction applies)."""
+        if not self.applied:
+            return rgb
+        levels = np.arange(256, dtype=np.float32)
+        lut = np.stack([np.clip(levels * g, 0, 255) for g in self.gains], axis=1)
+        out = cv2.LUT(np.ascontiguousarray(rgb), lut.astype(np.uint8).reshape(1, 256, 3))
+        return np.asarray(out, dtype=np.uint8)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "source": self.source,
+            "cast_rgb": [round(c, 3) for c in self.cast],
+            "correction_gains": [round(g, 3) for g in self.gains],
+            "applied": self.applied,
+            "reference_rgb": [round(c, 1) for c in self.reference_rgb],
+            "exposure": round(self.exposure, 3),
+            "reference_pixels": self.pixels,
+        }
+
+
+def _gains(ref: npt.NDArray[np.float64]) -> tuple[float, float, float]:
+    g = np.clip(float(ref.mean()) / np.maximum(ref, 1.0), 1.0 / MAX_GAIN, MAX_GAIN)
+    return (float(g[0]), float(g[1]), float(g[2]))
+
+
+def _usable(px: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    out: npt.NDArray[np.bool_] = (px.max(axis=1) < CLIPPED_LEVEL) & (px.mean(axis=1) > DARK_LEVEL)
+    return out
+
+
+def estimate_cast(rgb: Image, table: Mask | None) -> ColourCast:
+    """The cast of a hand-free frame: white patch on the table, else grey world (see the
+    module docstring)."""
+    h, w = rgb.shape[:2]
+    need = max(50, int(MIN_REFERENCE_SHARE * h * w))
+    if table is not None and table.any():
+        px = rgb[table].astype(np.float64)
+        px = px[_usable(px)]
+        if len(px) >= need:
+            lum = px.mean(axis=1)
+            px = px[lum >= np.median(lum)]
+            chroma = px / np.maximum(px.sum(axis=1, keepdims=True), 1.0)
+            centre = np.median(chroma, axis=0)
+            px = px[np.abs(chroma - centre).max(axis=1) <= CHROMA_OUTLIER]
+            if len(px) >= need // 2:
+                ref = np.median(px, axis=0)
+                return ColourCast(
+                    _gains(ref),
+                    "table (white patch)",
+                    (float(ref[0]), float(ref[1]), float(ref[2])),
+                    float(ref.mean()) / 255.0,
+                    len(px),
+                )
+    px = rgb.reshape(-1, 3).astype(np.float64)
+    px = px[_usable(px)]
+    if len(px) < need:
+        return ColourCast.none("no usable reference (too dark or clipped)")
+    ref = px.mean(axis=0)
+    return ColourCast(
+        _gains(ref),
+        "grey world",
+        (float(ref[0]), float(ref[1]), float(ref[2])),
+        float(ref.mean()) / 255.0,
+        len(px),
+    )
