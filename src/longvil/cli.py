@@ -598,6 +598,12 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--fps", type=float, default=30.0, metavar="F", help="frame rate (30)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="render processes (1)")
+    p.add_argument(
+        "--photometric",
+        action="store_true",
+        help="complex videos also vary white balance (±20%% per channel), the lights' colour "
+        "temperature, exposure (±30%%) and camera gamma (docs/synthetic.md); clean stays clean",
+    )
     p.set_defaults(handler=_run_synth)
 
 
@@ -616,6 +622,7 @@ def _run_synth(args: argparse.Namespace) -> int:
         size=args.size,
         fps=args.fps,
         jobs=args.jobs,
+        photometric=args.photometric,
     )
     result = generate(options)
     print(f"Synthetic LongVILBench: {len(result.tasks)} tasks (seed {args.seed}) in {args.out}")

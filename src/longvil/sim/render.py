@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import tempfile
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -32,6 +32,7 @@ from longvil.errors import VideoError
 from longvil.sim._pybullet import pb
 from longvil.sim.demonstrator import Demonstration, FrameState
 from longvil.sim.hand import HandProxy
+from longvil.sim.photometric import Photometric
 from longvil.sim.scene import TABLE_RGBA, Scene
 
 Vec3 = tuple[float, float, float]
@@ -98,6 +99,9 @@ class RenderCondition:
     texture_seed: int | None = None
     noise_sigma: float = 0.0
     flicker: float = 0.0
+    #: white balance, light colour temperature, exposure, gamma (``--photometric``; identity
+    #: otherwise)
+    photometric: Photometric = field(default_factory=Photometric)
 
     def camera_at(self, progress: float) -> Camera:
         """The camera at ``progress`` ∈ [0, 1] through the video."""
@@ -125,9 +129,13 @@ def clean_condition(size: tuple[int, int] = DEFAULT_SIZE) -> RenderCondition:
 
 
 def complex_condition(
-    rng: np.random.Generator, size: tuple[int, int] = DEFAULT_SIZE
+    rng: np.random.Generator,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    photometric: Photometric | None = None,
 ) -> RenderCondition:
-    """A perturbed camera, light and table for one ``complex`` video."""
+    """A perturbed camera, light and table for one ``complex`` video; ``photometric`` (drawn
+    by the caller from its own stream, so that every other draw stays as it was) sets the
+    lights' colour temperature and the camera's white balance, exposure and gamma."""
     w, h = size
     ex, ey, ez = CLEAN_EYE
     eye = (
@@ -150,9 +158,10 @@ def complex_condition(
         1.0 - 0.01 * abs(tint),
         1.0 - 0.035 * max(-tint, 0.0) + 0.0,
     )
+    photo = photometric or Photometric()
     light = Lighting(
         direction,
-        color,
+        photo.light_color(color) if photometric is not None else color,
         ambient=float(rng.uniform(0.42, 0.66)),
         diffuse=float(rng.uniform(0.32, 0.62)),
         specular=float(rng.uniform(0.02, 0.12)),
@@ -173,16 +182,21 @@ def complex_condition(
         texture_seed=int(rng.integers(0, 2**31 - 1)),
         noise_sigma=float(rng.uniform(2.0, 5.0)),
         flicker=float(rng.uniform(0.0, 0.03)),
+        photometric=photo,
     )
 
 
 def condition_for(
-    name: str, rng: np.random.Generator, size: tuple[int, int] = DEFAULT_SIZE
+    name: str,
+    rng: np.random.Generator,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    photometric: Photometric | None = None,
 ) -> RenderCondition:
+    """The named condition; ``photometric`` applies to ``complex`` only (clean stays clean)."""
     if name == "clean":
         return clean_condition(size)
     if name == "complex":
-        return complex_condition(rng, size)
+        return complex_condition(rng, size, photometric)
     raise ValueError(f"unknown condition {name!r} (clean, complex)")
 
 
@@ -441,7 +455,9 @@ class FrameRenderer:
         img[:] = np.clip(img.astype(np.float32) * (1.0 - full[..., None]), 0, 255).astype(np.uint8)
 
     def sensor(self, img: NDArray[np.uint8]) -> NDArray[np.uint8]:
-        """Sensor noise and flicker of the complex condition (identity when clean)."""
+        """The camera's photometric response, sensor noise and flicker of the complex
+        condition (identity when clean)."""
+        img = self.cond.photometric.apply(img)
         if self.cond.noise_sigma <= 0 and self.cond.flicker <= 0:
             return img
         if self._noise is None:

@@ -20,6 +20,7 @@ from longvil.errors import SimulationError
 from longvil.sim._pybullet import pb
 from longvil.sim.demonstrator import Demonstration, Dwell, plan_demonstration
 from longvil.sim.hand import HandProxy
+from longvil.sim.photometric import sample_photometric
 from longvil.sim.render import (
     DEFAULT_FPS,
     DEFAULT_SIZE,
@@ -72,6 +73,7 @@ def _camera_json(cond: RenderCondition) -> dict[str, Any]:
         "fov": round(c.fov, 4),
         "mirrored": True,
         "drift": [round(v, 5) for v in cond.drift],
+        **({} if cond.photometric.identity else {"photometric": cond.photometric.describe()}),
     }
 
 
@@ -85,13 +87,20 @@ def render_video(
     seed: int = 0,
     size: tuple[int, int] = DEFAULT_SIZE,
     fps: float = DEFAULT_FPS,
+    photometric: bool = False,
 ) -> RenderedVideo:
-    """Render and write one demonstration; everything random comes from ``seed``."""
+    """Render and write one demonstration; everything random comes from ``seed``.
+    ``photometric`` varies the complex condition's white balance, light colour temperature,
+    exposure and gamma (:mod:`longvil.sim.photometric`), from a stream of its own: the other
+    draws, and so every video rendered without it, stay as they were."""
     rng = np.random.default_rng(seed)
     demo_rng, cond_rng, noise_seed = (
         np.random.default_rng(rng.integers(0, 2**63)),
         np.random.default_rng(rng.integers(0, 2**63)),
         int(rng.integers(0, 2**31)),
+    )
+    photo = (
+        sample_photometric(np.random.default_rng(rng.integers(0, 2**63))) if photometric else None
     )
     t0 = time.perf_counter()
     client = pb.connect(pb.DIRECT)
@@ -103,7 +112,7 @@ def render_video(
         )
         scene = build_scene(client, positions, drawer_open=drawer_open)
         hand = HandProxy(client, right_handed=demo.timing.right_handed)
-        cond = condition_for(condition, cond_rng, size)
+        cond = condition_for(condition, cond_rng, size, photo)
         renderer = FrameRenderer(scene, hand, cond, seed=noise_seed)
         try:
             n = write_mp4(renderer.frames(demo), path, fps, size)

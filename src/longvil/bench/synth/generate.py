@@ -47,6 +47,8 @@ class SynthOptions:
     fps: float = 30.0
     jobs: int = 1
     progress: bool = True
+    #: vary the complex condition's white balance, light colour temperature, exposure and gamma
+    photometric: bool = False
 
 
 @dataclass
@@ -82,9 +84,9 @@ def video_seed(seed: int, index: int, condition: str) -> int:
 
 
 def _render_job(
-    args: tuple[str, SynthTask, int, int, tuple[str, ...], tuple[int, int], float],
+    args: tuple[str, SynthTask, int, int, tuple[str, ...], tuple[int, int], float, bool],
 ) -> list[VideoSummary]:
-    root, task, seed, index, conditions, size, fps = args
+    root, task, seed, index, conditions, size, fps, photometric = args
     from longvil.sim.video import render_video
 
     folder = task_dir(root, task)
@@ -101,6 +103,7 @@ def _render_job(
             video_seed(seed, index, cond),
             size,
             fps,
+            photometric,
         )
         atomic_write_text(folder / dwell_name(task, cond), dumps(rendered.side_file(task.id)))
         out.append(
@@ -167,7 +170,7 @@ def _render_all(
     from tqdm import tqdm
 
     jobs = [
-        (str(root), t, options.seed, i, conditions, options.size, options.fps)
+        (str(root), t, options.seed, i, conditions, options.size, options.fps, options.photometric)
         for i, t in enumerate(tasks)
     ]
     bar = tqdm(
@@ -207,5 +210,7 @@ def manifest(options: SynthOptions, tasks: Sequence[SynthTask]) -> dict[str, Any
         "rendered": list(options.conditions) if options.render else [],
         "size": list(options.size) if options.render else None,
         "fps": options.fps if options.render else None,
+        # only when on: a benchmark made without it keeps its manifest's bytes
+        **({"photometric": True} if options.photometric and options.render else {}),
         "distribution": distribution(tasks),
     }
