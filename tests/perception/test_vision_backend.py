@@ -63,6 +63,10 @@ def test_real_sample_all_six_actions_right(sample_run: Path) -> None:
     events = gp["evidence"]["events"]
     assert [e["placement"]["relation"] for e in events] == ["front", "left", "top"]
     assert all(0.0 < e["placement"]["margin"] <= 1.0 for e in events)
+    # the colour cast estimated from the table, and what was done about it
+    cast = gp["evidence"]["tracking"]["colour_cast"]
+    assert cast["source"] == "table (white patch)" and len(cast["cast_rgb"]) == 3
+    assert all(abs(c - 1.0) < 0.1 for c in cast["cast_rgb"])  # the sample is nearly neutral
     plan = json.loads((sample_run / "plan.json").read_text())
     assert [s["status"] for s in plan["steps"]] == ["verified"] * 3
     assert trace["budget"]["used"] == 0
