@@ -91,7 +91,8 @@ class Photometric:
         enc = np.clip(lin, 0.0, 1.0) ** (1.0 / ENCODING_GAMMA)
         enc = enc**self.gamma
         cols = [np.clip(enc * g * 255.0, 0, 255) for g in self.white_balance]
-        return np.round(np.stack(cols, axis=1)).astype(np.uint8).reshape(1, 256, 3)
+        out: NDArray[np.uint8] = np.round(np.stack(cols, axis=1)).astype(np.uint8)
+        return out.reshape(1, 256, 3)
 
     def apply(self, img: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """``img`` as this camera records it (``img`` itself when the condition is the identity)."""
