@@ -42,11 +42,15 @@ CLIPPED_LEVEL = 250
 #: darker pixels (8-bit, channel mean) are too noisy and too shaded to measure the light by
 DARK_LEVEL = 40.0
 #: table pixels whose chromaticity (r, g, b sum to 1) lies further than this from the table's
-#: median chromaticity are objects or their shadows' colour fringes, not the table (the sample's
-#: table spreads ±0.006 around its median; its red cylinder lies 0.2 away)
+#: median chromaticity are objects or their shadows' colour fringes, not the table (measured on
+#: the real sample's first frame at 480 px: 99 % of its table's lit pixels lie within 0.006 of
+#: the median, its purple prism 0.13 and its red cylinder 0.24 away)
 CHROMA_OUTLIER = 0.04
-#: fewest reference pixels, as a share of the frame, for the table to be the reference
+#: fewest reference pixels, as a share of the frame, for the table to be the reference (the
+#: sample's table is 95 % of its frame; half of that is lit)
 MIN_REFERENCE_SHARE = 0.02
+#: ... and never fewer than this many pixels (a thumbnail-sized frame)
+MIN_REFERENCE_PIXELS = 50
 #: largest gain (or smallest, as its inverse) on one channel: beyond it the reference is a
 #: coloured table rather than a white one under coloured light (tungsten against daylight is
 #: about ×1.5 on blue)
@@ -115,7 +119,7 @@ def estimate_cast(rgb: Image, table: Mask | None) -> ColourCast:
     """The cast of a hand-free frame: white patch on the table, else grey world (see the
     module docstring)."""
     h, w = rgb.shape[:2]
-    need = max(50, int(MIN_REFERENCE_SHARE * h * w))
+    need = max(MIN_REFERENCE_PIXELS, int(MIN_REFERENCE_SHARE * h * w))
     if table is not None and table.any():
         px = rgb[table].astype(np.float64)
         px = px[_usable(px)]
@@ -125,7 +129,7 @@ def estimate_cast(rgb: Image, table: Mask | None) -> ColourCast:
             chroma = px / np.maximum(px.sum(axis=1, keepdims=True), 1.0)
             centre = np.median(chroma, axis=0)
             px = px[np.abs(chroma - centre).max(axis=1) <= CHROMA_OUTLIER]
-            if len(px) >= need // 2:
+            if len(px) >= need // 2:  # half: the brighter half was kept
                 ref = np.median(px, axis=0)
                 return ColourCast(
                     _gains(ref),
