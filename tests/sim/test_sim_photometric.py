@@ -94,7 +94,7 @@ def test_clean_stays_clean_and_complex_carries_the_drawn_cast(
     two_benchmarks: tuple[Path, Path],
 ) -> None:
     plain, photo = two_benchmarks
-    (task_dir,) = (p.parent for p in plain.glob("level1/*/*.json"))
+    (task_dir,) = (p.parent for p in plain.glob("level1/*/*.json") if p.stem == p.parent.name)
     other = photo / task_dir.relative_to(plain)
     name = task_dir.name
     # clean: the same pixels with or without the option
