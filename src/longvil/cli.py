@@ -233,6 +233,16 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         "--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)"
     )
     p.add_argument(
+        "--keyframes-from",
+        choices=("auto", "backend", "hands"),
+        default="auto",
+        help=(
+            "auto: the backend's own keyframes where it has them (vision: its hand track, one "
+            "decode, no MediaPipe), else hand speed; hands: always hand speed (--hands); "
+            "backend: always the backend's (docs/keyframes.md)"
+        ),
+    )
+    p.add_argument(
         "--delta-frames", type=int, metavar="N", help="keyframe-completion gap threshold"
     )
     p.add_argument(
@@ -316,6 +326,7 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
             cache_dir=args.cache_dir,
             force_cache=args.force_cache,
             hands=args.hands,
+            keyframes_from=args.keyframes_from,
             delta_frames=args.delta_frames,
             method_options=parse_method_options(args.method_option),
             vlm=VLMOptions(

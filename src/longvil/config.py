@@ -37,6 +37,11 @@ ROLES: tuple[str, ...] = (
     "CodeVerify",
     "CorrectCode",
 )
+#: Roles a backend may answer but the pipeline does not require.  ``SelectKeyframes``: the
+#: keyframes from the backend's own look at the video (the vision backend's hand track), used
+#: instead of the hand-speed extractor where ``keyframes_from`` allows it (docs/keyframes.md).
+OPTIONAL_ROLES: tuple[str, ...] = ("SelectKeyframes",)
+ALL_ROLES: tuple[str, ...] = ROLES + OPTIONAL_ROLES
 
 
 class Ablation(StrEnum):
@@ -102,6 +107,11 @@ class PipelineConfig(BaseModel):
     cache_dir: Path | None = None
     force_cache: bool = False
     hands: str = "auto"
+    #: where the keyframes come from: ``auto`` — the planning backend's own SelectKeyframes role
+    #: where it has one (the vision backend: its hand track), else the hand-speed extractor;
+    #: ``hands`` — always the hand-speed extractor (MediaPipe / skin, ``hands``); ``backend`` —
+    #: always the backend's role (an error where it has none)
+    keyframes_from: Literal["auto", "backend", "hands"] = "auto"
     delta_frames: int | None = Field(None, ge=1)
     condition: Literal["clean", "complex"] | None = None
     vlm: VLMOptions = Field(default_factory=VLMOptions)
@@ -112,8 +122,8 @@ class PipelineConfig(BaseModel):
     @classmethod
     def _roles(cls, v: dict[str, str]) -> dict[str, str]:
         for role in v:
-            if role not in ROLES:
-                raise ValueError(f"unknown role {role!r} (roles: {', '.join(ROLES)})")
+            if role not in ALL_ROLES:
+                raise ValueError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
         return v
 
     @property
@@ -122,10 +132,12 @@ class PipelineConfig(BaseModel):
 
     def role_backend(self, role: str) -> str:
         """The backend that answers ``role`` under this configuration."""
-        if role not in ROLES:
-            raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ROLES)})")
+        if role not in ALL_ROLES:
+            raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
         if role in self.roles:
             return self.roles[role]
+        if role == "SelectKeyframes":
+            return self.role_backend("GetPlan")  # the backend that plans picks its keyframes
         if role == "GenerateCode":
             return "compiler" if self.codegen == "compiler" else self.backend
         if role == "CorrectCode" and self.codegen == "compiler" and self.code_verify == "static":
@@ -161,7 +173,7 @@ def parse_role_overrides(items: list[str] | None) -> dict[str, str]:
         role, sep, backend = item.partition("=")
         if not sep or not role.strip() or not backend.strip():
             raise ConfigError(f"--role takes ROLE=BACKEND, not {item!r}")
-        if role.strip() not in ROLES:
-            raise ConfigError(f"unknown role {role.strip()!r} (roles: {', '.join(ROLES)})")
+        if role.strip() not in ALL_ROLES:
+            raise ConfigError(f"unknown role {role.strip()!r} (roles: {', '.join(ALL_ROLES)})")
         out[role.strip()] = backend.strip()
     return out

@@ -16,6 +16,7 @@ from pydantic import BaseModel
 from longvil.agent.parse import Label
 from longvil.agent.registry import REGISTRY
 from longvil.agent.roles import PlanFlag, Scene, SpatialItem, SpatialVerdict, TemporalItem
+from longvil.agent.run_state import RunState
 from longvil.cli import main
 from longvil.domain import Action, PlanStep, Relation
 from longvil.program.compile import actions_of_text
@@ -26,6 +27,9 @@ pytest.importorskip("cv2")
 from longvil.perception import backend as vision
 
 SYNTH = FIXTURES / "synthetic"
+#: the roles called one by one below share one run's state (one analysis of the sample), as the
+#: pipeline's roles of one run do
+RUN = RunState()
 OBJECTS = "blue hexagonalprism,green cuboid,purple triangularprism,red cylinder"
 
 
@@ -96,7 +100,7 @@ def scene() -> Iterator[Scene]:
 
 
 def _plan(scene: Scene) -> list[PlanStep]:
-    proposal = vision.VisionGetPlan().get_plan(scene, [0, 43, 75, 138, 169, 224, 255, 311])
+    proposal = vision.VisionGetPlan(RUN).get_plan(scene, [0, 43, 75, 138, 169, 224, 255, 311])
     steps = [p.step for p in proposal.steps]
     assert all(s is not None for s in steps)
     return [s for s in steps if s is not None]
@@ -106,7 +110,7 @@ def test_temporal_verify_says_no_to_an_object_that_did_not_move(scene: Scene) ->
     plan = _plan(scene)
     first = plan[0]
     wrong = PlanStep.pick_place("red cylinder", "blue hexagonalprism", Relation.FRONT, first.frames)
-    res = vision.VisionTemporalVerify().verify(
+    res = vision.VisionTemporalVerify(RUN).verify(
         scene, [TemporalItem(1, first, first.frames), TemporalItem(2, wrong, first.frames)]
     )
     assert res.verdicts[1].label is Label.YES
@@ -116,7 +120,7 @@ def test_temporal_verify_says_no_to_an_object_that_did_not_move(scene: Scene) ->
     assert "green cuboid" in res.evidence.data["2"]["moved_px"]
     # a drawer action where no drawer moved
     opened = PlanStep.single(Action.open(), first.frames)
-    v = vision.VisionTemporalVerify().verify(scene, [TemporalItem(3, opened, first.frames)])
+    v = vision.VisionTemporalVerify(RUN).verify(scene, [TemporalItem(3, opened, first.frames)])
     assert v.verdicts[3].label is Label.NO
 
 
@@ -128,7 +132,7 @@ def test_spatial_verify_measures_the_relation_to_the_step_reference(scene: Scene
         PlanStep.pick_place("purple triangularprism", "green cuboid", Relation.TOP, plan[1].frames),
     ]
     items = [SpatialItem(i + 1, s, s.frames[-1]) for i, s in enumerate(claimed)]
-    res = vision.VisionSpatialVerify().verify(scene, items)
+    res = vision.VisionSpatialVerify(RUN).verify(scene, items)
     assert res.verdicts[1].relation is Relation.FRONT  # not left: the plan is wrong
     assert res.verdicts[2].relation is Relation.TOP
     # the prism stands to the left of the cuboid's position, beside it, not on it
@@ -144,20 +148,22 @@ def test_correct_plan_takes_the_evidence(scene: Scene) -> None:
     )
     wrong_obj = PlanStep.pick_place("blue hexagonalprism", "red cylinder", Relation.TOP,
                                     plan[2].frames)  # fmt: skip
-    tv = vision.VisionTemporalVerify().verify(scene, [TemporalItem(3, wrong_obj, plan[2].frames)])
-    sv = vision.VisionSpatialVerify().verify(
+    tv = vision.VisionTemporalVerify(RUN).verify(
+        scene, [TemporalItem(3, wrong_obj, plan[2].frames)]
+    )
+    sv = vision.VisionSpatialVerify(RUN).verify(
         scene, [SpatialItem(1, wrong_rel, wrong_rel.frames[-1])]
     )
     flags = [
         PlanFlag(1, wrong_rel, "", wrong_rel.frames, spatial=sv.verdicts[1]),
         PlanFlag(3, wrong_obj, "", plan[2].frames, temporal=tv.verdicts[3]),
     ]
-    res = vision.VisionCorrectPlan().correct(scene, [wrong_rel, plan[1], wrong_obj], flags)
+    res = vision.VisionCorrectPlan(RUN).correct(scene, [wrong_rel, plan[1], wrong_obj], flags)
     assert res.corrections[1].step is not None and res.corrections[3].step is not None
     assert res.corrections[1].step.atomic() == plan[0].atomic()
     assert res.corrections[3].step.atomic() == plan[2].atomic()
     # a right step that was flagged is kept
-    keep = vision.VisionCorrectPlan().correct(
+    keep = vision.VisionCorrectPlan(RUN).correct(
         scene, plan, [PlanFlag(2, plan[1], "", plan[1].frames, spatial=None)]
     )
     assert keep.corrections == {}
@@ -167,11 +173,11 @@ def test_correct_plan_keeps_a_step_measured_more_clearly_than_the_doubt(scene: S
     """A spatial check that reads another relation, less clearly than GetPlan's own measurement
     at the put-down, does not rewrite the step (a reference moved by the next step, measured
     late, once "corrected" a right step)."""
-    proposal = vision.VisionGetPlan().get_plan(scene, [0, 43, 75, 138, 169, 224, 255, 311])
+    proposal = vision.VisionGetPlan(RUN).get_plan(scene, [0, 43, 75, 138, 169, 224, 255, 311])
     second = proposal.steps[1]  # the prism left of the cuboid: measured with margin 0.62
     assert second.step is not None
     acts = second.step.atomic()
-    own = vision.analysis_of(scene).planned[1].judgement
+    own = vision.analysis_of(scene, RUN).planned[1].judgement
     assert own is not None and 0.3 < own.margin < 0.9
     other = Relation.BEHIND if acts[-1].rel is not Relation.BEHIND else Relation.FRONT
     plan = [p.step for p in proposal.steps]
@@ -181,11 +187,11 @@ def test_correct_plan_keeps_a_step_measured_more_clearly_than_the_doubt(scene: S
         assert second.step is not None
         return PlanFlag(2, second.step, second.source, second.step.frames, spatial=doubt)
 
-    res = vision.VisionCorrectPlan().correct(scene, plan, [flagged(own.margin - 0.2)])
+    res = vision.VisionCorrectPlan(RUN).correct(scene, plan, [flagged(own.margin - 0.2)])
     assert res.corrections == {}
     assert "less clear" in res.evidence.data["2"]
     # the same reading, clearer than GetPlan's, is taken
-    taken = vision.VisionCorrectPlan().correct(scene, plan, [flagged(own.margin + 0.2)])
+    taken = vision.VisionCorrectPlan(RUN).correct(scene, plan, [flagged(own.margin + 0.2)])
     step = taken.corrections[2].step
     assert step is not None and step.atomic()[-1].rel is other
 

@@ -17,7 +17,7 @@ import json
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -50,6 +50,19 @@ class Keyframes(BaseModel):
     completion: str = "none"
     source: str = "given"
     params: dict[str, Any] = Field(default_factory=dict)
+
+
+class KeyframeOrigin(BaseModel):
+    """Where a run's keyframes came from (``trace.json``'s ``keyframes``): ``given`` by the
+    caller, ``backend`` — the planning backend's SelectKeyframes (``by``: e.g.
+    ``vision:hand-track``) — or ``hands``, the hand-speed extractor (``by``: ``hands:auto``, ...;
+    ``cached`` when the request cache held them)."""
+
+    source: Literal["given", "backend", "hands"]
+    by: str
+    initial: int
+    final: int
+    cached: bool = False
 
 
 class KeyframeExtractor(Protocol):

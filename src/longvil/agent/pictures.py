@@ -2,12 +2,33 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from longvil.agent.frames import FrameSource
+
+
+class KeptFrames:
+    """Frames a backend kept from its own pass over the video (small copies, by frame number),
+    read before ``fallback`` — so a picture of them needs no second decode of the video."""
+
+    def __init__(self, kept: Mapping[int, npt.NDArray[np.uint8]], fallback: FrameSource) -> None:
+        self._kept = kept
+        self._fallback = fallback
+
+    @property
+    def fps(self) -> float:
+        return float(self._fallback.fps)
+
+    @property
+    def frame_count(self) -> int:
+        return int(self._fallback.frame_count)
+
+    def read(self, index: int) -> npt.NDArray[np.uint8]:
+        kept = self._kept.get(int(index))
+        return kept if kept is not None else self._fallback.read(int(index))
 
 
 def keyframe_sheet(

@@ -27,11 +27,12 @@ import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from longvil.agent.frames import (
     FrameSource,
     KeyframeExtractor,
+    KeyframeOrigin,
     Keyframes,
     condition_of,
     extract_with_hands,
@@ -41,7 +42,7 @@ from longvil.agent.frames import (
 )
 from longvil.agent.outputs import ImitationResult, write_outputs
 from longvil.agent.parse import Label, ParsedStep
-from longvil.agent.pictures import keyframe_sheet
+from longvil.agent.pictures import KeptFrames, keyframe_sheet
 from longvil.agent.records import (
     CorrectionRecord,
     PlanDocument,
@@ -50,6 +51,7 @@ from longvil.agent.records import (
     TemporalRecord,
     Trace,
 )
+from longvil.agent.run_state import RunState
 from longvil.agent.steps import CallBudget, SharedFrames, segment_of, step_changes
 from longvil.agent.tools import (
     REGISTRY,
@@ -59,6 +61,8 @@ from longvil.agent.tools import (
     CodeResult,
     CodeVerifyResult,
     Evidence,
+    KeyframeRequest,
+    KeyframeSelection,
     PlanFlag,
     Registry,
     Scene,
@@ -111,11 +115,15 @@ class Pipeline:
         self.config = config
         self.registry = registry or REGISTRY
         self.extractor = extractor or extract_with_hands
+        self._extractor_given = extractor is not None
         self._given_vlms = dict(vlms or {})
         self._cache = cache
         self._vlms: dict[str, VLM] = {}
         self._vlm_lock = threading.Lock()
+        # the roles and each backend's state, fresh for every run (see _start_run)
         self._roles: dict[tuple[str, str], Any] = {}
+        self._states: dict[str, RunState] = {}
+        self._keyframe_hit = False
         self.progress = progress
 
     # -- construction -------------------------------------------------------------------------
@@ -141,9 +149,30 @@ class Pipeline:
         name = backend or self.config.role_backend(role)
         key = (role, name)
         if key not in self._roles:
-            ctx = BackendContext(name, self.config, self.vlm)
+            state = self._states.setdefault(name, RunState())
+            ctx = BackendContext(name, self.config, self.vlm, state)
             self._roles[key] = self.registry.create(name, role, ctx)
         return self._roles[key]
+
+    def _start_run(self) -> None:
+        """Roles are made anew for every run, each backend with a fresh :class:`RunState`: what
+        a backend learned about one video never reaches the next."""
+        self._roles = {}
+        self._states = {}
+
+    def keyframe_source(self) -> str:
+        """``backend`` when the planning backend's SelectKeyframes picks the keyframes, else
+        ``hands`` (the hand-speed extractor); see :attr:`PipelineConfig.keyframes_from`."""
+        wanted = self.config.keyframes_from
+        if wanted == "hands":
+            return "hands"
+        name = self.config.role_backend("SelectKeyframes")
+        if wanted == "backend":
+            return "backend"
+        # auto: an extractor handed to the pipeline is asked for explicitly
+        if not self._extractor_given and self.registry.has(name, "SelectKeyframes"):
+            return "backend"
+        return "hands"
 
     def check_backends(self) -> None:
         """Fail early (before any work) on an unknown backend or a role it does not provide."""
@@ -152,6 +181,8 @@ class Pipeline:
             wanted += ["TemporalVerify", "SpatialVerify", "CorrectPlan"]
         if self.config.preset.code_reflection:
             wanted += ["CorrectCode"] + (["CodeVerify"] if self.config.code_verify == "vlm" else [])
+        if self.config.keyframes_from == "backend":
+            wanted.append("SelectKeyframes")
         for role in wanted:
             name = self.config.role_backend(role)
             if not self.registry.has(name):
@@ -164,6 +195,52 @@ class Pipeline:
 
     # -- keyframes ----------------------------------------------------------------------------
 
+    def select_keyframes(
+        self,
+        video: Path,
+        scene: Scene,
+        given: Sequence[int] | None,
+        given_final: Sequence[int] | None,
+        out_dir: Path | None,
+        trace: Trace,
+    ) -> tuple[Keyframes, KeyframeSelection | None]:
+        """The run's keyframes — given, from the planning backend's SelectKeyframes (its own
+        pass over the video), or from hand speed (:meth:`keyframes`) — and where they came
+        from, in ``trace.keyframes``.  The backend's answer is returned too (its kept frames
+        draw the run's keyframe strip)."""
+        if given is None and self.keyframe_source() == "backend":
+            backend = self.config.role_backend("SelectKeyframes")
+            request = KeyframeRequest(
+                completion=True,
+                condition=self.config.condition or condition_of(video),
+                delta_frames=self.config.delta_frames,
+            )
+            sel = self.role("SelectKeyframes", backend).select_keyframes(scene, request)
+            if out_dir is not None and sel.write_files is not None:
+                sel.write_files(out_dir)
+            kf = sel.keyframes
+            trace.keyframes = KeyframeOrigin(
+                source="backend", by=kf.source, initial=len(kf.initial), final=len(kf.final)
+            )
+            trace.add(
+                "G_plan",
+                "SelectKeyframes",
+                backend,
+                sel.evidence,
+                verdict=f"{len(kf.initial)} keyframes, {len(kf.added)} added by completion",
+            )
+            return kf, sel
+        kf = self.keyframes(video, scene.frames, given, given_final, out_dir)
+        source: Literal["given", "hands"] = "given" if given is not None else "hands"
+        trace.keyframes = KeyframeOrigin(
+            source=source,
+            by=kf.source,
+            initial=len(kf.initial),
+            final=len(kf.final),
+            cached=self._keyframe_hit,
+        )
+        return kf, None
+
     def keyframes(
         self,
         video: Path,
@@ -172,8 +249,9 @@ class Pipeline:
         given_final: Sequence[int] | None = None,
         out_dir: Path | None = None,
     ) -> Keyframes:
-        """The keyframe selection: given, from the cache, or extracted (writing the extractor's
-        pictures into ``out_dir``)."""
+        """The hand-speed keyframe selection: given, from the cache, or extracted (writing the
+        extractor's pictures into ``out_dir``)."""
+        self._keyframe_hit = False
         if given is not None:
             kf = given_keyframes(given, frames.fps, frames.frame_count, "given")
             if given_final is not None:
@@ -205,9 +283,12 @@ class Pipeline:
             hit = cache.get(KEYFRAME_NAMESPACE, key)
             if isinstance(hit, dict):
                 try:
-                    return Keyframes.model_validate(hit)
+                    kf = Keyframes.model_validate(hit)
                 except ValueError:
                     pass
+                else:
+                    self._keyframe_hit = True
+                    return kf
         kf = self.extractor(
             video,
             True,
@@ -272,14 +353,16 @@ class Pipeline:
         cfg = self.config
         preset = cfg.preset
         self.check_backends()
+        self._start_run()
         source: Any = frames_in if frames_in is not None else open_frames(video)
         frames = SharedFrames(source)
         if frames_in is None and video.exists():
             trace.video_sha256 = video_fingerprint(video)
         scene = Scene(frames, objects, str(video))
-        kf = self.keyframes(video, frames, given, given_final, keyframe_dir)
+        kf, selection = self.select_keyframes(video, scene, given, given_final, keyframe_dir, trace)
         used = kf.final if preset.keyframe_completion else kf.initial
-        frames.prefetch(used)
+        if selection is None or self._reads_pixels():
+            frames.prefetch(used)  # the roles will look at them: one forward pass
         plan_doc = PlanDocument(
             video=str(video),
             objects=list(objects),
@@ -338,13 +421,24 @@ class Pipeline:
         trace.budget.used, trace.budget.skipped = budget.used, budget.skipped
         result = {"action_sequences": [s.sentence() for s in final_steps], "code": blocks}
         added = [k for k in kf.added if k in used]
+        pictures: FrameSource = frames
+        if selection is not None and selection.images:
+            pictures = KeptFrames(selection.images, frames)  # no second decode for the strip
         return ImitationResult(
             result,
             plan_doc,
             blocks,
             trace,
-            keyframes_png=lambda: keyframe_sheet(frames, used, added),
+            keyframes_png=lambda: keyframe_sheet(pictures, used, added),
         )
+
+    def _reads_pixels(self) -> bool:
+        """Does a role of this run look at frames itself (a model does; the vision backend reads
+        its own analysis)?"""
+        roles = ["GetPlan"]
+        if self.config.preset.plan_reflection:
+            roles += ["TemporalVerify", "SpatialVerify", "CorrectPlan"]
+        return any(self._paid(r) for r in roles)
 
     # -- R_plan -------------------------------------------------------------------------------
 

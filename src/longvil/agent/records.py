@@ -13,7 +13,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from longvil.agent.frames import Keyframes
+from longvil.agent.frames import KeyframeOrigin, Keyframes
 from longvil.agent.tools import CallInfo, Evidence
 from longvil.domain import PlanStep
 
@@ -79,6 +79,7 @@ class Trace(BaseModel):
     budget: Budget = Field(default_factory=Budget)
     usage: UsageSummary = Field(default_factory=UsageSummary)
     wall_s: float = 0.0
+    keyframes: KeyframeOrigin | None = None  # where the keyframes came from
     entries: list[TraceEntry] = Field(default_factory=list)
 
     def add(

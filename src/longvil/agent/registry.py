@@ -12,11 +12,12 @@ import importlib
 import logging
 import threading
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from longvil.agent.roles import ROLE_PROTOCOLS
-from longvil.config import ROLES, PipelineConfig
+from longvil.agent.run_state import RunState
+from longvil.config import ALL_ROLES, PipelineConfig
 from longvil.errors import ConfigError
 from longvil.vlm.base import VLM
 
@@ -25,11 +26,14 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class BackendContext:
-    """What a role factory gets: the config, the backend's name, and (lazily) its VLM."""
+    """What a role factory gets: the config, the backend's name, (lazily) its VLM, and the
+    backend's :class:`~longvil.agent.run_state.RunState` for this run — shared by all its roles
+    of one run, fresh for the next."""
 
     backend: str
     config: PipelineConfig
     vlm_provider: Callable[[str], VLM] | None = None
+    state: RunState = field(default_factory=RunState)
 
     def vlm(self) -> VLM:
         if self.vlm_provider is None:
@@ -53,8 +57,8 @@ class Registry:
         self._loaded: set[str] = set()
 
     def register(self, backend: str, role: str, factory: RoleFactory) -> None:
-        if role not in ROLES:
-            raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ROLES)})")
+        if role not in ALL_ROLES:
+            raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
         with self._lock:
             self._factories.setdefault(backend, {})[role] = factory
 
@@ -104,7 +108,7 @@ class Registry:
 
     def roles_of(self, backend: str) -> list[str]:
         self._load(backend)
-        return [r for r in ROLES if r in self._factories.get(backend, {})]
+        return [r for r in ALL_ROLES if r in self._factories.get(backend, {})]
 
     def has(self, backend: str, role: str | None = None) -> bool:
         self._load(backend)

@@ -7,13 +7,16 @@ about the task — and typed items, and returns a typed result whose :class:`Evi
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+import numpy.typing as npt
 from pydantic import BaseModel, Field
 
-from longvil.agent.frames import FrameSource
+from longvil.agent.frames import FrameSource, Keyframes
 from longvil.agent.parse import Label, ParsedStep
 from longvil.domain import Op, PlanStep, Relation
 from longvil.vlm.base import VLMReply, VLMRequest
@@ -227,6 +230,29 @@ class CodeFix:
     errors: tuple[str, ...]
 
 
+@dataclass(frozen=True)
+class KeyframeRequest:
+    """What the pipeline asks of SelectKeyframes: completion on or off, the condition (it picks
+    the default completion gap Δ) and Δ in frames where the user set it."""
+
+    completion: bool = True
+    condition: str = "clean"
+    delta_frames: int | None = None
+
+
+@dataclass(frozen=True)
+class KeyframeSelection:
+    """SelectKeyframes' answer: the keyframes (``source`` says whose), the evidence, small
+    copies of frames the backend kept from its own pass over the video (by frame number, for
+    the run's pictures without decoding the video again), and a writer of the keyframe files
+    (``keyframes.json``, speed plot, contact sheet) into a folder."""
+
+    keyframes: Keyframes
+    evidence: Evidence
+    images: Mapping[int, npt.NDArray[np.uint8]] = field(default_factory=dict)
+    write_files: Callable[[Path], dict[str, Path]] | None = None
+
+
 # --------------------------------------------------------------------------------------------
 # The role protocols
 
@@ -268,6 +294,14 @@ class CorrectCode(Protocol):
     def correct(self, scene: Scene, fixes: Sequence[CodeFix]) -> CodeResult: ...
 
 
+@runtime_checkable
+class SelectKeyframes(Protocol):
+    """Optional: keyframes from the backend's own look at the video (the pipeline otherwise
+    takes them from hand speed, :mod:`longvil.video.keyframes`)."""
+
+    def select_keyframes(self, scene: Scene, request: KeyframeRequest) -> KeyframeSelection: ...
+
+
 ROLE_PROTOCOLS: dict[str, type] = {
     "GetPlan": GetPlan,
     "TemporalVerify": TemporalVerify,
@@ -276,6 +310,7 @@ ROLE_PROTOCOLS: dict[str, type] = {
     "GenerateCode": GenerateCode,
     "CodeVerify": CodeVerify,
     "CorrectCode": CorrectCode,
+    "SelectKeyframes": SelectKeyframes,
 }
 
 

@@ -16,6 +16,11 @@ CodeVerify     ``verify(scene, items: [CodeItem])``             :class:`CodeVeri
 CorrectCode    ``correct(scene, fixes: [CodeFix])``             :class:`CodeResult`
 ============== ================================================ ===================================
 
+One optional role: **SelectKeyframes** — ``select_keyframes(scene, request: KeyframeRequest)`` →
+:class:`KeyframeSelection` — keyframes from the backend's own look at the video.  Where the
+planning backend answers it (the vision backend does, from its hand track), the pipeline uses it
+instead of the hand-speed extractor (``PipelineConfig.keyframes_from``, docs/keyframes.md).
+
 Verification roles take a list so one implementation serves both modes: the pipeline passes one
 item per call (per-step mode) or all of them (``--batched``).
 
@@ -58,10 +63,13 @@ from longvil.agent.roles import (
     Evidence,
     GenerateCode,
     GetPlan,
+    KeyframeRequest,
+    KeyframeSelection,
     PlanCorrection,
     PlanFlag,
     PlanProposal,
     Scene,
+    SelectKeyframes,
     SpatialItem,
     SpatialResult,
     SpatialVerdict,
@@ -109,6 +117,8 @@ __all__ = [
     "Evidence",
     "GenerateCode",
     "GetPlan",
+    "KeyframeRequest",
+    "KeyframeSelection",
     "Label",
     "ModelReplyError",
     "ParsedStep",
@@ -118,6 +128,7 @@ __all__ = [
     "Registry",
     "RoleFactory",
     "Scene",
+    "SelectKeyframes",
     "SpatialItem",
     "SpatialResult",
     "SpatialVerdict",

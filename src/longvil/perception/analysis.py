@@ -31,6 +31,10 @@ from longvil.perception.tracking import Tracking, track
 ANALYSIS_FPS = 15.0
 #: long side of an analysed frame (pixels)
 ANALYSIS_MAX_SIDE = 480
+#: long side (pixels) and memory budget (MiB) of the analysed frames' thumbnails kept for the
+#: run's pictures (the keyframe strip's tiles are 320 pixels wide)
+THUMBNAIL_MAX_SIDE = 320
+THUMBNAIL_BUDGET_MB = 192.0
 
 
 @dataclass
@@ -71,6 +75,9 @@ class SceneAnalysis:
     planned: list[PlannedEvent]
     seconds: float
     notes: list[str] = field(default_factory=list)
+    #: small copies of analysed frames (by video frame, up to :data:`THUMBNAIL_BUDGET_MB`), for
+    #: pictures of the run without a second decode
+    thumbnails: dict[int, npt.NDArray[np.uint8]] = field(default_factory=dict, repr=False)
 
     def world_at(self, frame: int) -> World:
         """The symbolic state the plan implies just before ``frame`` (supports only)."""
@@ -101,18 +108,27 @@ def _after(before: World, p: PlannedEvent) -> World:
 
 def _frames_of(video: str, frames: Any, stride: int) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
     """Every ``stride``-th frame, downscaled: decoded in order from the file when there is one
-    (much faster than seeking), else read one by one from ``frames``."""
+    (much faster than seeking; the frames between are skipped undecoded-to-RGB), else read one
+    by one from ``frames``."""
     path = Path(video) if video else None
     if path is not None and path.exists():
         from longvil.video.io import open_video
 
         with open_video(path) as reader:
-            for i, rgb in enumerate(reader):
-                if i % stride == 0:
-                    yield i, downscale(rgb, ANALYSIS_MAX_SIDE)
+            for i, rgb in reader.every(stride):
+                yield i, downscale(rgb, ANALYSIS_MAX_SIDE)
         return
     for i in range(0, int(frames.frame_count), stride):
         yield i, downscale(frames.read(i), ANALYSIS_MAX_SIDE)
+
+
+def _kept(
+    it: Iterator[tuple[int, npt.NDArray[np.uint8]]], store: Any
+) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
+    """The frames of ``it``, each also handed to ``store(index, frame)``."""
+    for i, rgb in it:
+        store(i, rgb)
+        yield i, rgb
 
 
 def _with_progress(
@@ -229,8 +245,11 @@ def analyse(
     first = frames.read(0)
     scale = min(1.0, ANALYSIS_MAX_SIDE / max(first.shape[0], first.shape[1]))
     show = sys.stderr.isatty() if progress is None else progress
-    it = _with_progress(_frames_of(video, frames, stride), count, show)
+    from longvil.video.keyframes import ThumbnailStore
+
+    store = ThumbnailStore(THUMBNAIL_MAX_SIDE, THUMBNAIL_BUDGET_MB)
+    it = _with_progress(_kept(_frames_of(video, frames, stride), store), count, show)
     tr = track(it, list(objects), fps, count, stride, scale)
     notes = list(tr.notes)
     planned = plan_events(tr, manipulation_events(tr), notes)
-    return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes)
+    return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes, store.frames)

@@ -1,9 +1,15 @@
 """The offline ``vision`` backend: GetPlan, TemporalVerify, SpatialVerify and CorrectPlan from
 classical computer vision over the video — no network, no model.
 
-All four roles share one :class:`~longvil.perception.analysis.SceneAnalysis` per video (the
-objects tracked through it, the manipulation events, their placements judged on the table plane),
-computed on first use.  They look at it differently, as the paper's roles do:
+All its roles share one :class:`~longvil.perception.analysis.SceneAnalysis` per run (the objects
+and the hand tracked through the video, the manipulation events, their placements judged on the
+table plane), computed on first use and kept in the backend's per-run
+:class:`~longvil.agent.run_state.RunState` — nothing is cached between runs.  They look at it
+differently, as the paper's roles do:
+
+* **SelectKeyframes** (the optional role) gives the keyframes from the analysis' hand track — the
+  moments the hand dwelt — so the video is decoded once and MediaPipe does not run
+  (:mod:`longvil.perception.hand_keyframes`).
 
 * **GetPlan** turns each manipulation event into a step — the object that moved, the reference
   nearest to where it came to rest (static objects and containers preferred), the relation — and
@@ -24,15 +30,15 @@ Every answer carries its evidence (frames, displacements, relation margins) into
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.registry import REGISTRY
 from longvil.agent.roles import (
     Evidence,
+    KeyframeRequest,
+    KeyframeSelection,
     PlanCorrection,
     PlanFlag,
     PlanProposal,
@@ -44,6 +50,7 @@ from longvil.agent.roles import (
     TemporalResult,
     TemporalVerdict,
 )
+from longvil.agent.run_state import RunState
 from longvil.domain import Op, PlanStep, Relation
 from longvil.perception.analysis import PlannedEvent, SceneAnalysis, analyse
 from longvil.perception.events import DrawerAction, Move, moved_between
@@ -55,47 +62,25 @@ MIN_MARGIN = 0.15
 
 
 # --------------------------------------------------------------------------------------------
-# The shared analysis (one per video and object list)
+# The shared analysis (one per run: in the backend's RunState)
 
 
-class _AnalysisCache:
-    def __init__(self, size: int = 4) -> None:
-        self.size = size
-        self._items: list[tuple[Any, tuple[str, ...], SceneAnalysis]] = []
-        self._lock = threading.Lock()
-
-    @staticmethod
-    def _key(scene: Scene) -> Any:
-        """A video file is known by its path, size and modification time (so ablations run in
-        one process share the analysis); anything else by the frame source's identity."""
-        p = Path(scene.video) if scene.video else None
-        if p is not None and p.is_file():
-            st = p.stat()
-            return (str(p.resolve()), st.st_size, st.st_mtime_ns)
-        return id(scene.frames)
-
-    def clear(self) -> None:
-        with self._lock:
-            self._items.clear()
-
-    def get(self, scene: Scene) -> SceneAnalysis:
-        key = self._key(scene)
-        with self._lock:
-            for k, objects, a in self._items:
-                if k == key and objects == scene.objects:
-                    return a
-            a = analyse(scene.video, scene.frames, scene.objects)
-            self._items.append((key, scene.objects, a))
-            del self._items[: -self.size]
-            return a
+def analysis_of(scene: Scene, state: RunState) -> SceneAnalysis:
+    """The scene's analysis: computed on first use in this run, then shared by the roles."""
+    return state.memo(
+        ("vision.analysis", scene), lambda: analyse(scene.video, scene.frames, scene.objects)
+    )
 
 
-ANALYSES = _AnalysisCache()
+class _VisionRole:
+    """A vision role: reads the run's one analysis of the scene from ``state`` (the backend's
+    :class:`~longvil.agent.run_state.RunState`; roles made without one share nothing)."""
 
+    def __init__(self, state: RunState | None = None) -> None:
+        self.state = state if state is not None else RunState()
 
-def analysis_of(scene: Scene) -> SceneAnalysis:
-    """The scene's analysis (computed on first use, then shared by the roles)."""
-    return ANALYSES.get(scene)
+    def analysis(self, scene: Scene) -> SceneAnalysis:
+        return analysis_of(scene, self.state)
 
 
 def _bracket(keyframes: Sequence[int], start: int, end: int) -> list[int]:
@@ -108,11 +93,11 @@ def _bracket(keyframes: Sequence[int], start: int, end: int) -> list[int]:
 # GetPlan
 
 
-class VisionGetPlan:
+class VisionGetPlan(_VisionRole):
     """Steps from the tracked manipulation events."""
 
     def get_plan(self, scene: Scene, keyframes: Sequence[int]) -> PlanProposal:
-        a = analysis_of(scene)
+        a = self.analysis(scene)
         ks = sorted(keyframes)
         steps: list[ParsedStep] = []
         for p in a.planned:
@@ -159,11 +144,11 @@ def _span_events(a: SceneAnalysis, lo: int, hi: int) -> list[PlannedEvent]:
     return sorted(hits, key=overlap, reverse=True)
 
 
-class VisionTemporalVerify:
+class VisionTemporalVerify(_VisionRole):
     """Did the step's object move within the step's frames, and nothing else?"""
 
     def verify(self, scene: Scene, items: Sequence[TemporalItem]) -> TemporalResult:
-        a = analysis_of(scene)
+        a = self.analysis(scene)
         verdicts: dict[int, TemporalVerdict] = {}
         data: dict[str, Any] = {}
         for item in items:
@@ -287,11 +272,11 @@ def _vanished_into(a: SceneAnalysis, obj: str, frame: int) -> str | None:
     return None
 
 
-class VisionSpatialVerify:
+class VisionSpatialVerify(_VisionRole):
     """The relation of the picked object to the step's reference on the span's last frame."""
 
     def verify(self, scene: Scene, items: Sequence[SpatialItem]) -> SpatialResult:
-        a = analysis_of(scene)
+        a = self.analysis(scene)
         verdicts: dict[int, SpatialVerdict] = {}
         data: dict[str, Any] = {}
         for item in items:
@@ -341,13 +326,13 @@ class VisionSpatialVerify:
 # CorrectPlan
 
 
-class VisionCorrectPlan:
+class VisionCorrectPlan(_VisionRole):
     """Replace a doubtful step by what the evidence shows."""
 
     def correct(
         self, scene: Scene, plan: Sequence[PlanStep | None], flags: Sequence[PlanFlag]
     ) -> PlanCorrection:
-        a = analysis_of(scene)
+        a = self.analysis(scene)
         out: dict[int, ParsedStep] = {}
         data: dict[str, Any] = {}
         for flag in flags:
@@ -428,9 +413,19 @@ class VisionCorrectPlan:
         return step, step.explanation
 
 
+class VisionSelectKeyframes(_VisionRole):
+    """Keyframes from the analysis' own hand track (its dwells), completed by the paper's rule:
+    the video is decoded once, for the analysis, and MediaPipe never runs."""
+
+    def select_keyframes(self, scene: Scene, request: KeyframeRequest) -> KeyframeSelection:
+        from longvil.perception.hand_keyframes import hand_track_keyframes
+
+        return hand_track_keyframes(self.analysis(scene), scene, request)
+
+
 def _register() -> None:
-    def factory(cls: type) -> Any:
-        return lambda ctx: cls()
+    def factory(cls: type[_VisionRole]) -> Any:
+        return lambda ctx: cls(ctx.state)
 
     REGISTRY.register_backend(
         "vision",
@@ -439,6 +434,7 @@ def _register() -> None:
             "TemporalVerify": factory(VisionTemporalVerify),
             "SpatialVerify": factory(VisionSpatialVerify),
             "CorrectPlan": factory(VisionCorrectPlan),
+            "SelectKeyframes": factory(VisionSelectKeyframes),
         },
     )
 
@@ -446,9 +442,9 @@ def _register() -> None:
 _register()
 
 __all__ = [
-    "ANALYSES",
     "VisionCorrectPlan",
     "VisionGetPlan",
+    "VisionSelectKeyframes",
     "VisionSpatialVerify",
     "VisionTemporalVerify",
     "analysis_of",

@@ -79,6 +79,13 @@ class VideoReader(ABC):
     def __iter__(self) -> Iterator[Frame]:
         """Every frame in order, from the first."""
 
+    def every(self, step: int) -> Iterator[tuple[int, Frame]]:
+        """``(index, frame)`` of every ``step``-th frame from the first, in order (a file reader
+        skips the others without converting them)."""
+        for i, frame in enumerate(self):
+            if i % step == 0:
+                yield i, frame
+
     def frames(self, indices: Sequence[int]) -> list[Frame]:
         """The frames at ``indices``, in the order asked; decoded in ascending order, once each."""
         wanted = [self._check_index(i) for i in indices]
@@ -190,6 +197,38 @@ class _CaptureReader(VideoReader):
             rgb = _to_rgb(bgr)
             self._last = (i, rgb)
             yield rgb
+            i += 1
+        if i != self.frame_count:
+            log.debug(
+                "%s: decoded %d frames, the container said %d", self.path, i, self.frame_count
+            )
+            self.frame_count = max(i, 1)
+
+    def every(self, step: int) -> Iterator[tuple[int, Frame]]:
+        if step <= 1:
+            yield from enumerate(self)
+            return
+        i = 0
+        if self._last is not None and self._last[0] == 0 and self._next == 1:
+            yield 0, self._last[1]
+            i = 1
+        else:
+            self._seek(0)
+        cap = self._require_open()
+        while True:
+            if i % step:
+                if not cap.grab():  # decoded, but neither converted nor copied
+                    break
+                self._next = i + 1
+                i += 1
+                continue
+            ok, bgr = cap.read()
+            if not ok or bgr is None:
+                break
+            self._next = i + 1
+            rgb = _to_rgb(bgr)
+            self._last = (i, rgb)
+            yield i, rgb
             i += 1
         if i != self.frame_count:
             log.debug(
