@@ -115,8 +115,7 @@ def _frames_of(video: str, frames: Any, stride: int) -> Iterator[tuple[int, npt.
         from longvil.video.io import open_video
 
         with open_video(path) as reader:
-            for i, rgb in reader.every(stride):
-                yield i, downscale(rgb, ANALYSIS_MAX_SIDE)
+            yield from reader.every(stride, lambda im: downscale(im, ANALYSIS_MAX_SIDE))
         return
     for i in range(0, int(frames.frame_count), stride):
         yield i, downscale(frames.read(i), ANALYSIS_MAX_SIDE)
@@ -248,7 +247,11 @@ def analyse(
     from longvil.video.keyframes import ThumbnailStore
 
     store = ThumbnailStore(THUMBNAIL_MAX_SIDE, THUMBNAIL_BUDGET_MB)
-    it = _with_progress(_kept(_frames_of(video, frames, stride), store), count, show)
+    from longvil.video.read_ahead import read_ahead
+
+    # decoding, downscaling and the thumbnails run on a worker thread, ahead of the tracker
+    frames_in = read_ahead(_kept(_frames_of(video, frames, stride), store))
+    it = _with_progress(frames_in, count, show)
     tr = track(it, list(objects), fps, count, stride, scale)
     notes = list(tr.notes)
     planned = plan_events(tr, manipulation_events(tr), notes)

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
+from longvil.perception.assignment import linear_sum_assignment
 from longvil.perception.objects import Appearance, hue_distance
 from longvil.perception.segment import (
     Blob,

@@ -22,6 +22,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -299,22 +300,38 @@ def _groups(apps: dict[str, Appearance]) -> dict[str, Group]:
 def label_map(hsv: Image, groups: Sequence[Group]) -> npt.NDArray[np.int8]:
     """Each pixel's colour group (index into ``groups``) or −1: the nearest group in hue and
     brightness among those whose ranges admit it."""
-    h = hsv[..., 0]
-    s = hsv[..., 1]
-    v = hsv[..., 2].astype(np.float32)
+    h, s, v = (np.asarray(c, dtype=np.uint8) for c in cv2.split(np.ascontiguousarray(hsv)))
     best = np.full(h.shape, np.inf, dtype=np.float32)
     lab = np.full(h.shape, -1, dtype=np.int8)
+    # Every term depends on one 8-bit channel: it is worked out once per channel value (a
+    # 256-entry table, with exactly the per-pixel arithmetic) and looked up per pixel.
+    levels = np.arange(256, dtype=np.uint8)
+    vf = levels.astype(np.float32)
     for gi, g in enumerate(groups):
-        d = hue_distance(h, g.hue) / np.float32(g.tol)
-        ok = (d <= 1.0) & (s >= g.sat_min) & (v >= g.val_min) & (v <= g.val_max)
-        if not ok.any():
+        hue_d = hue_distance(levels, g.hue) / np.float32(g.tol)
+        admit = (
+            _lookup(h, hue_d <= 1.0)
+            & _lookup(s, levels >= g.sat_min)
+            & _lookup(v, (vf >= g.val_min) & (vf <= g.val_max))
+        )
+        if not admit.any():
             continue
         spread = np.float32(max(30.0, 0.35 * g.val))
-        d = d + np.float32(0.6) * np.abs(v - np.float32(g.val)) / spread
-        better = ok & (d < best)
-        best[better] = d[better]
-        lab[better] = gi
+        d = _lookup(h, hue_d) + _lookup(
+            v, np.float32(0.6) * np.abs(vf - np.float32(g.val)) / spread
+        )
+        better = admit & (d < best)
+        best = np.where(better, d, best)
+        lab = np.where(better, np.int8(gi), lab)
     return lab
+
+
+def _lookup(channel: Image, table: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    """``table[channel]`` for an 8-bit channel and a 256-entry table (bool or float32), by
+    OpenCV's table lookup (several times faster than NumPy's indexing)."""
+    if table.dtype == np.bool_:
+        return np.asarray(cv2.LUT(channel, table.astype(np.uint8)), dtype=np.uint8).view(np.bool_)
+    return np.asarray(cv2.LUT(channel, table), dtype=table.dtype)
 
 
 # --------------------------------------------------------------------------------------------

@@ -79,12 +79,16 @@ class VideoReader(ABC):
     def __iter__(self) -> Iterator[Frame]:
         """Every frame in order, from the first."""
 
-    def every(self, step: int) -> Iterator[tuple[int, Frame]]:
+    def every(
+        self, step: int, shrink: Callable[[Frame], Frame] | None = None
+    ) -> Iterator[tuple[int, Frame]]:
         """``(index, frame)`` of every ``step``-th frame from the first, in order (a file reader
-        skips the others without converting them)."""
+        skips the others without converting them).  ``shrink``, a resize that treats the three
+        channels alike, is applied to each frame — by a file reader before its conversion to
+        RGB, so that converts only the smaller picture."""
         for i, frame in enumerate(self):
             if i % step == 0:
-                yield i, frame
+                yield i, frame if shrink is None else shrink(frame)
 
     def frames(self, indices: Sequence[int]) -> list[Frame]:
         """The frames at ``indices``, in the order asked; decoded in ascending order, once each."""
@@ -204,13 +208,14 @@ class _CaptureReader(VideoReader):
             )
             self.frame_count = max(i, 1)
 
-    def every(self, step: int) -> Iterator[tuple[int, Frame]]:
-        if step <= 1:
-            yield from enumerate(self)
-            return
+    def every(
+        self, step: int, shrink: Callable[[Frame], Frame] | None = None
+    ) -> Iterator[tuple[int, Frame]]:
+        step = max(1, int(step))
         i = 0
         if self._last is not None and self._last[0] == 0 and self._next == 1:
-            yield 0, self._last[1]
+            first = self._last[1]
+            yield 0, first if shrink is None else shrink(first)
             i = 1
         else:
             self._seek(0)
@@ -226,8 +231,12 @@ class _CaptureReader(VideoReader):
             if not ok or bgr is None:
                 break
             self._next = i + 1
-            rgb = _to_rgb(bgr)
-            self._last = (i, rgb)
+            if shrink is None:
+                rgb = _to_rgb(bgr)
+                self._last = (i, rgb)
+            else:  # (channel-wise resize and channel swap commute)
+                rgb = _to_rgb(shrink(np.asarray(bgr, dtype=np.uint8)))
+                self._last = None
             yield i, rgb
             i += 1
         if i != self.frame_count:
