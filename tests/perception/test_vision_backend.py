@@ -72,6 +72,43 @@ def test_real_sample_all_six_actions_right(sample_run: Path) -> None:
     assert trace["budget"]["used"] == 0
 
 
+def test_real_sample_keyframes_come_from_the_hand_track(sample_run: Path) -> None:
+    """One observation pass: the keyframes are the analysis' hand dwells (no MediaPipe pass),
+    within a few frames of the upstream run's MediaPipe keyframes, with the speed plot, the
+    contact sheet and the keyframe strip drawn from that hand track."""
+    trace = json.loads((sample_run / "trace.json").read_text())
+    assert trace["keyframes"]["source"] == "backend"
+    assert trace["keyframes"]["by"] == "vision:hand-track"
+    entry = trace["entries"][0]
+    assert (entry["stage"], entry["role"], entry["backend"]) == ("G_plan", "SelectKeyframes",
+                                                                 "vision")  # fmt: skip
+    plan = json.loads((sample_run / "plan.json").read_text())
+    ks = plan["keyframes"]["initial"]
+    upstream = [0, 43, 75, 138, 169, 225, 255, 311]
+    assert len(ks) == len(upstream)
+    assert all(abs(a - b) <= 4 for a, b in zip(ks, upstream, strict=True)), ks
+    doc = json.loads((sample_run / "keyframes" / "keyframes.json").read_text())
+    assert doc["tracker"] == "vision hand track" and doc["keyframes"] == ks
+    for name in ("speed_plot.png", "contact_sheet.png"):
+        assert (sample_run / "keyframes" / name).stat().st_size > 10_000
+    assert (sample_run / "keyframes.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_keyframes_from_hands_keeps_the_plan(tmp_path: Path) -> None:
+    """Asked for, the MediaPipe keyframe pass still runs — and gives the same plan."""
+    if not SAMPLE_VIDEO.is_file():
+        pytest.skip("sample video absent")
+    out = tmp_path / "o"
+    argv = ["imitate", str(SAMPLE_VIDEO), "--objects", OBJECTS, "--out", str(out),
+            "--no-cache", "--keyframes-from", "hands"]  # fmt: skip
+    assert main(argv) == 0
+    assert _predicted(out) == SAMPLE_ACTIONS
+    trace = json.loads((out / "trace.json").read_text())
+    assert trace["keyframes"]["source"] == "hands"
+    assert trace["keyframes"]["by"].startswith("hands:")
+
+
 @pytest.mark.parametrize(
     "name,condition",
     [("level2_8_tabletopcleanup_2", "clean"), ("level2_5_vegetablesorting_1", "complex")],
