@@ -300,29 +300,36 @@ def _groups(apps: dict[str, Appearance]) -> dict[str, Group]:
 def label_map(hsv: Image, groups: Sequence[Group]) -> npt.NDArray[np.int8]:
     """Each pixel's colour group (index into ``groups``) or −1: the nearest group in hue and
     brightness among those whose ranges admit it."""
+    lab = np.full(hsv.shape[:2], -1, dtype=np.int8)
+    if not groups:
+        return lab
     h, s, v = (np.asarray(c, dtype=np.uint8) for c in cv2.split(np.ascontiguousarray(hsv)))
-    best = np.full(h.shape, np.inf, dtype=np.float32)
-    lab = np.full(h.shape, -1, dtype=np.int8)
     # Every term depends on one 8-bit channel: it is worked out once per channel value (a
-    # 256-entry table, with exactly the per-pixel arithmetic) and looked up per pixel.
+    # 256-entry table, with exactly the per-pixel arithmetic) and looked up per pixel — and
+    # only for the pixels saturated enough for some group (the table and the hand are not).
     levels = np.arange(256, dtype=np.uint8)
     vf = levels.astype(np.float32)
+    sat_ok = np.zeros(256, dtype=bool)
+    for g in groups:
+        sat_ok |= levels >= g.sat_min
+    idx = np.flatnonzero(_lookup(s, sat_ok))
+    if not idx.size:
+        return lab
+    hc, sc, vc = h.ravel()[idx], s.ravel()[idx], v.ravel()[idx]
+    best = np.full(idx.size, np.inf, dtype=np.float32)
+    out = np.full(idx.size, -1, dtype=np.int8)
     for gi, g in enumerate(groups):
         hue_d = hue_distance(levels, g.hue) / np.float32(g.tol)
-        admit = (
-            _lookup(h, hue_d <= 1.0)
-            & _lookup(s, levels >= g.sat_min)
-            & _lookup(v, (vf >= g.val_min) & (vf <= g.val_max))
-        )
+        admit = (hue_d <= 1.0)[hc] & (levels >= g.sat_min)[sc]
+        admit &= ((vf >= g.val_min) & (vf <= g.val_max))[vc]
         if not admit.any():
             continue
         spread = np.float32(max(30.0, 0.35 * g.val))
-        d = _lookup(h, hue_d) + _lookup(
-            v, np.float32(0.6) * np.abs(vf - np.float32(g.val)) / spread
-        )
+        d = hue_d[hc] + (np.float32(0.6) * np.abs(vf - np.float32(g.val)) / spread)[vc]
         better = admit & (d < best)
-        best = np.where(better, d, best)
-        lab = np.where(better, np.int8(gi), lab)
+        best[better] = d[better]
+        out[better] = gi
+    lab.ravel()[idx] = out
     return lab
 
 
