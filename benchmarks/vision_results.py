@@ -1,8 +1,8 @@
 """The vision backend's scores on a benchmark, by level, condition and ablation (A–D).
 
-For every video the four ablation presets run one after the other in this process, so the video
-is analysed once (the backend caches its analysis per video file) and the hand-speed keyframes are
-extracted once (the request cache under ``--cache-dir``).  Each ablation's predictions go to
+For every video the four ablation presets run one after the other in this process; each run
+analyses the video afresh (the backend keeps its analysis for one run only, and takes its
+keyframes from it: no hand-speed pass).  Each ablation's predictions go to
 ``OUT/<ablation>/<id>_<condition>/`` exactly as ``longvil bench run --backend vision --ablation X
 --out OUT/X`` writes them (same sample function, staging and ``failure.json``; finished samples
 are skipped, so a killed run can be started again), and each folder is a valid input of

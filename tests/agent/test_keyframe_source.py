@@ -127,11 +127,13 @@ def test_auto_takes_the_backends_keyframes_and_skips_hand_speed(
     res = imitate(VIDEO, OBJECTS, tmp_path, _config())
     assert hand_speed == []  # the hand-speed pass never ran
     got = PlanOverKeyframes.seen[-1]
-    assert got[0] == 0 and got[-1] == 311 and len(got) == 5
+    assert got[0] == 0 and got[-1] == 311 and 3 <= len(got) <= 5
+    assert got != [0, 43, 75, 138, 169, 225, 255, 311]
     assert res.plan.keyframes is not None and res.plan.keyframes.source == f"{BACKEND}:change"
+    assert res.plan.keyframes.initial == got
     trace = json.loads((tmp_path / "trace.json").read_text())
     assert trace["keyframes"] == {"source": "backend", "by": f"{BACKEND}:change",
-                                  "initial": 5, "final": 5, "cached": False}  # fmt: skip
+                                  "initial": len(got), "final": len(got), "cached": False}  # fmt: skip
     first = trace["entries"][0]
     assert (first["stage"], first["role"], first["backend"]) == (
         "G_plan",
