@@ -16,6 +16,7 @@ from longvil import __version__
 from longvil.errors import LongvilError
 
 if TYPE_CHECKING:
+    from longvil.agent.outputs import ImitationResult
     from longvil.config import PipelineConfig
 
 log = logging.getLogger("longvil")
@@ -53,7 +54,11 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "eval",
         help="score predictions against LongVILBench (EMA / FSA / SMS)",
-        description="Score PRED/<id>_<condition>/Result.json against the samples under ROOT.",
+        description=(
+            "Score PRED/<id>_<condition>/Result.json against the samples under ROOT. A PRED "
+            "holding a Result.json itself (an imitate --out folder) is one sample: the one its "
+            "video (trace.json) or its folder name names."
+        ),
     )
     p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
     p.add_argument(
@@ -62,16 +67,33 @@ def _add_eval(sub: argparse._SubParsersAction[_Parser]) -> None:
         type=Path,
         action="append",
         metavar="PRED",
-        help="prediction folder; repeat for several methods (one table row each)",
+        help="prediction folder of bench run, or one imitate --out folder; repeat for several "
+        "methods (one table row each)",
     )
     p.add_argument(
         "--name", action="append", help="row name for each --pred (default: folder name)"
     )
-    p.add_argument("--mode", choices=("strict", "official"), default="strict")
     p.add_argument(
-        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+        "--mode",
+        choices=("strict", "official"),
+        default="strict",
+        help="strict (default: programs interpreted, no sample dropped) or official (the "
+        "published evaluate.py to the digit, dropping the samples it drops)",
     )
-    p.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
+    p.add_argument(
+        "--condition",
+        type=_conditions,
+        default=("clean", "complex"),
+        metavar="clean|complex|all",
+        help="which videos of each task (default all: clean and complex)",
+    )
+    p.add_argument(
+        "--levels",
+        type=_levels,
+        default=None,
+        metavar="1,2,3",
+        help="these levels only (default all)",
+    )
     p.add_argument("--json", type=Path, metavar="FILE", help="write per-sample scores and summary")
     p.add_argument("--markdown", type=Path, metavar="FILE", help="write the paper-style table")
     p.set_defaults(handler=_run_eval)
@@ -81,6 +103,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     from longvil.bench.dataset import load_benchmark
     from longvil.bench.metrics import evaluate
     from longvil.bench.report import counts_line, markdown_table, text_table
+    from longvil.bench.single_run import evaluate_run, is_run_folder
     from longvil.io_utils import atomic_write_json, atomic_write_text
 
     names: list[str] = args.name or []
@@ -88,12 +111,15 @@ def _run_eval(args: argparse.Namespace) -> int:
         raise LongvilError("more --name than --pred options")
     samples = load_benchmark(args.data, conditions=args.condition, levels=args.levels)
     evals = [
-        evaluate(samples, pred, args.mode, names[i] if i < len(names) else None)
+        (evaluate_run if is_run_folder(pred) else evaluate)(
+            samples, pred, args.mode, names[i] if i < len(names) else None
+        )
         for i, pred in enumerate(args.pred)
     ]
     digits = 3 if args.mode == "official" else 4
     rows = [(e.name, e.summary) for e in evals]
-    print(f"LongVILBench ({args.mode} metrics) — {len(samples)} samples from {args.data}")
+    scored = len(samples) if len(evals) > 1 or not is_run_folder(args.pred[0]) else 1
+    print(f"LongVILBench ({args.mode} metrics) — {scored} sample(s) from {args.data}")
     print(text_table(rows, digits), end="")
     for e in evals:
         print(f"{e.name}: {counts_line(e.counts, e.mode)}")
@@ -124,14 +150,20 @@ def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
         "pred", nargs="+", type=Path, metavar="PRED", help="prediction folder(s) of bench run"
     )
     p.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
-    p.add_argument("--out", required=True, type=Path, metavar="FILE.html")
+    p.add_argument(
+        "--out", required=True, type=Path, metavar="FILE.html", help="the HTML page to write"
+    )
     p.add_argument(
         "--name",
         action="append",
         help="row name for each PRED (default: the method of its run.json, else the folder name)",
     )
     p.add_argument(
-        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+        "--condition",
+        type=_conditions,
+        default=("clean", "complex"),
+        metavar="clean|complex|all",
+        help="which videos of each task (default all: clean and complex)",
     )
     p.set_defaults(handler=_run_report)
 
@@ -200,18 +232,36 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--base-url", metavar="URL", help="any OpenAI-compatible endpoint")
     p.add_argument("--preset", help="gpt-4o, qwen-vl-max, gemini, vllm, ollama, lmstudio")
     p.add_argument("--api-key-env", metavar="VAR", help="environment variable holding the key")
-    p.add_argument("--ablation", choices=("A", "B", "C", "D"), default="D")
+    p.add_argument(
+        "--ablation",
+        choices=("A", "B", "C", "D"),
+        default="D",
+        help="the paper's ablation: A plan only, B + keyframe completion, C + plan reflection, "
+        "D + code reflection (default D: all of LongVIL)",
+    )
     p.add_argument("--batched", action="store_true", help="verify all steps in one call per check")
-    p.add_argument("--codegen", choices=("compiler", "vlm"), default="compiler")
+    p.add_argument(
+        "--codegen",
+        choices=("compiler", "vlm"),
+        default="compiler",
+        help="GenerateCode by the deterministic compiler (default) or by the model",
+    )
     p.add_argument(
         "--code-verify",
         choices=("static", "vlm"),
         default="static",
         help="static checker only, or static checker then the model",
     )
-    p.add_argument("--temperature", type=float, default=0.0)
+    p.add_argument(
+        "--temperature",
+        type=float,
+        default=0.0,
+        help="sampling temperature of the model calls (default 0; above 0 calls are not cached)",
+    )
     p.add_argument("--max-side", type=int, default=768, metavar="N", help="longest image side sent")
-    p.add_argument("--max-tokens", type=int, default=2048)
+    p.add_argument(
+        "--max-tokens", type=int, default=2048, metavar="N", help="longest model reply (2048)"
+    )
     p.add_argument(
         "--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)"
     )
@@ -223,7 +273,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens"
     )
-    p.add_argument("--concurrency", type=int, default=4, metavar="N")
+    p.add_argument(
+        "--concurrency",
+        type=int,
+        default=4,
+        metavar="N",
+        help="model calls in flight at once during plan reflection (default 4)",
+    )
     p.add_argument("--replay", type=Path, metavar="FILE", help="transcript for --backend replay")
     p.add_argument("--script", type=Path, metavar="FILE", help="replies for --backend scripted")
     p.add_argument(
@@ -253,16 +309,26 @@ def _add_imitate(sub: argparse._SubParsersAction[_Parser]) -> None:
         help="turn a demonstration video into a robot program (LongVIL)",
         description=(
             "Keyframes -> GetPlan -> plan reflection -> code generation -> code reflection. "
-            "Writes Result.json, plan.json, program.py and trace.json into --out."
+            "Writes Result.json, plan.json, program.py, trace.json, keyframes/ and report.html "
+            "(the run as one HTML page) into --out; with --execute also execution.json and "
+            "execution.mp4. Progress goes to stderr: a bar on a terminal, a line every "
+            "LONGVIL_PROGRESS_INTERVAL seconds (10) otherwise."
         ),
     )
-    p.add_argument("video", type=Path, metavar="VIDEO")
+    p.add_argument("video", type=Path, metavar="VIDEO", help="the demonstration video (.mp4)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--objects", type=_objects, metavar='"a,b,c"', help="the objects in the scene")
     src.add_argument(
         "--task", type=Path, metavar="SAMPLE.json", help="take object_list (only) from a sample"
     )
-    p.add_argument("--out", required=True, type=Path, metavar="DIR")
+    p.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        metavar="DIR",
+        help="output folder, published whole when the run ends (a failed run: failure.json)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
     _add_pipeline_options(p)
     _add_imitate_execute(p)
     p.set_defaults(handler=_run_imitate)
@@ -341,6 +407,7 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
 def _run_imitate(args: argparse.Namespace) -> int:
     from longvil.agent.frames import read_keyframes_arg
     from longvil.agent.pipeline import Pipeline, imitate, read_object_list
+    from longvil.run_folder import staged_run
 
     _check_imitate_execute(args)
     objects = args.objects if args.objects is not None else read_object_list(args.task)
@@ -349,17 +416,33 @@ def _run_imitate(args: argparse.Namespace) -> int:
         if args.keyframes:
             raise LongvilError(f"--keyframes is for LongVIL; {args.method} selects its own frames")
         return _run_method(
-            args.method, config, args.video, objects, args.out, args.task, execute=args.execute
-        )
+            args.method, config, args.video, objects, args.out, args.task,
+            execute=args.execute, progress=not args.no_progress,
+        )  # fmt: skip
     if config.method_options:
         raise LongvilError("--method-option is for the baselines (seedo, gpt4v), not longvil")
     given = final = None
     if args.keyframes:
         given, final = read_keyframes_arg(args.keyframes)
-    pipeline = Pipeline(config, progress=sys.stderr.isatty())
-    res = imitate(
-        args.video, objects, args.out, pipeline=pipeline, keyframes=given, keyframes_final=final
-    )
+    pipeline = Pipeline(config, progress=not args.no_progress)
+    with staged_run(args.out) as stage:  # OUT appears whole, or marked failed (failure.json)
+        try:
+            res = imitate(
+                args.video, objects, stage, pipeline=pipeline, keyframes=given,
+                keyframes_final=final,
+            )  # fmt: skip
+            if args.execute:
+                _imitate_execute(stage, args.task, not args.no_progress)
+        finally:
+            report = _write_run_report(stage, args.task, args.out)
+    _print_imitation(res)
+    if args.execute:
+        _print_execution_files(args.out)
+    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json, {report.name}")
+    return 0
+
+
+def _print_imitation(res: ImitationResult) -> None:
     u = res.trace.usage
     print(f"{len(res.plan.final)} step(s), {len(res.plan.action_sequences)} atomic action(s)")
     for sentence in res.result["action_sequences"]:
@@ -371,14 +454,9 @@ def _run_imitate(args: argparse.Namespace) -> int:
     )
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
-    if args.execute:
-        _imitate_execute(args.out, args.task)
-    report = _write_run_report(args.out, args.task)
-    print(f"wrote {args.out / 'Result.json'}, plan.json, program.py, trace.json, {report.name}")
-    return 0
 
 
-def _write_run_report(out: Path, task_path: Path | None) -> Path:
+def _write_run_report(out: Path, task_path: Path | None, location: Path | None = None) -> Path:
     """The run's report.html; with --task, after the run, it also shows the ground-truth diff."""
     from longvil.bench.dataset import load_task
     from longvil.bench.run_report import write_run_report
@@ -390,7 +468,7 @@ def _write_run_report(out: Path, task_path: Path | None) -> Path:
             task = load_task(task_path)
         except DatasetError:  # a sample reduced to its object list: no ground truth to show
             task = None
-    return write_run_report(out, task)
+    return write_run_report(out, task, location=location)
 
 
 def _run_method(
@@ -402,11 +480,20 @@ def _run_method(
     task: Path | None = None,
     *,
     execute: bool = False,
+    progress: bool = True,
 ) -> int:
     from longvil.methods import get_method
+    from longvil.run_folder import staged_run
 
     method = get_method(name, config)
-    run = method.imitate(video, objects, out, progress=sys.stderr.isatty())
+    with staged_run(out) as stage:  # OUT appears whole, or marked failed (failure.json)
+        try:
+            run = method.imitate(video, objects, stage, progress=progress)
+            if execute:
+                assert task is not None  # checked before the run
+                _imitate_execute(stage, task, progress)
+        finally:
+            report = _write_run_report(stage, task, out)
     print(f"{name}: {len(run.action_sequences)} step(s)")
     for sentence in run.action_sequences:
         print(f"  {sentence}")
@@ -414,9 +501,7 @@ def _run_method(
         print(f"  note: {note}")
     print(f"model calls: {run.calls}, cost ${run.cost_usd:.4f}")
     if execute:
-        assert task is not None  # checked before the run
-        _imitate_execute(out, task)
-    report = _write_run_report(out, task)
+        _print_execution_files(out)
     print(f"wrote {out / 'Result.json'}, {report.name}")
     return 0
 
@@ -441,9 +526,19 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
     r.add_argument("--data", required=True, type=Path, metavar="ROOT", help="benchmark root")
     r.add_argument("--out", required=True, type=Path, metavar="PRED", help="prediction folder")
     r.add_argument(
-        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+        "--condition",
+        type=_conditions,
+        default=("clean", "complex"),
+        metavar="clean|complex|all",
+        help="which videos of each task (default all: clean and complex)",
     )
-    r.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
+    r.add_argument(
+        "--levels",
+        type=_levels,
+        default=None,
+        metavar="1,2,3",
+        help="these levels only (default all)",
+    )
     r.add_argument("--limit", type=_positive_int, metavar="N", help="the first N tasks only")
     r.add_argument("--jobs", type=_positive_int, default=1, metavar="N", help="parallel processes")
     r.add_argument(
@@ -527,8 +622,22 @@ def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
             "and writes an HTML report."
         ),
     )
-    p.add_argument("--out", type=Path, default=Path("demo_out"), metavar="DIR")
-    p.add_argument("--jobs", type=_positive_int, default=1, metavar="N")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("demo_out"),
+        metavar="DIR",
+        help="output folder (default demo_out): benchmark/, predictions/, report.html",
+    )
+    p.add_argument(
+        "--jobs", type=_positive_int, default=1, metavar="N", help="videos run in parallel (1)"
+    )
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="run every video again (by default the predictions of an earlier demo are reused)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
     p.set_defaults(handler=_run_demo)
 
 
@@ -536,9 +645,25 @@ def _run_demo(args: argparse.Namespace) -> int:
     from longvil.bench.report import text_table
     from longvil.demo import run_demo
 
-    res = run_demo(args.out, progress=sys.stderr.isatty(), jobs=args.jobs)
+    def say(text: str) -> None:
+        print(f"longvil demo: {text}", flush=True)
+
+    res = run_demo(
+        args.out, progress=not args.no_progress, jobs=args.jobs, fresh=args.fresh, notify=say
+    )
     m = res.methods[0]
-    print(f"longvil demo: {len(res.samples)} sample(s) in {res.data}")
+    absent = res.no_video
+    print(
+        f"longvil demo: {len(res.runnable)} video(s) in {res.data}"
+        + (
+            f" ({len(absent)} sample(s) without a video, not run: "
+            f"{', '.join(s.key for s in absent)})"
+            if absent
+            else ""
+        )
+    )
+    if res.reused:
+        print(f"  {len(res.reused)} of them reused from an earlier demo (--fresh redoes them)")
     for s in m.strict.samples:
         print(
             f"  {s.id}_{s.condition}: EMA {s.EMA:.0f}  FSA {s.FSA:.0f}  SMS {s.SMS:.3f}  ({s.status})"
@@ -581,7 +706,13 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--tasks", required=True, type=int, metavar="N", help="number of tasks")
     p.add_argument("--seed", required=True, type=int, metavar="S", help="random seed")
-    p.add_argument("--levels", type=_levels, default=[1, 2, 3], metavar="1,2,3")
+    p.add_argument(
+        "--levels",
+        type=_levels,
+        default=[1, 2, 3],
+        metavar="1,2,3",
+        help="levels to sample tasks from (default 1,2,3)",
+    )
     p.add_argument(
         "--max-actions",
         type=int,
@@ -591,7 +722,11 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--no-render", action="store_true", help="ground truth only, no videos")
     p.add_argument(
-        "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
+        "--condition",
+        type=_conditions,
+        default=("clean", "complex"),
+        metavar="clean|complex|all",
+        help="which videos of each task (default all: clean and complex)",
     )
     p.add_argument(
         "--size", type=_size, default=(640, 360), metavar="WxH", help="frame size (640x360)"
@@ -668,7 +803,9 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
             "contact_sheet.png into DIR."
         ),
     )
-    p.add_argument("video", type=Path, metavar="VIDEO")
+    p.add_argument(
+        "video", type=Path, metavar="VIDEO", help="a video file or a folder of numbered frames"
+    )
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument(
         "--hands",
@@ -784,7 +921,13 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
             "files, no positions, an unknown object, not a program of the robot language)."
         ),
     )
-    p.add_argument("--task", required=True, type=Path, metavar="SAMPLE.json")
+    p.add_argument(
+        "--task",
+        required=True,
+        type=Path,
+        metavar="SAMPLE.json",
+        help="the LongVILBench sample: its objects' positions build the scene",
+    )
     p.add_argument(
         "--program", required=True, type=Path, metavar="Result.json", help="or a program file"
     )
@@ -795,6 +938,7 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--size", type=_size, default=(480, 270), metavar="WxH", help="video size (480x270)"
     )
     p.add_argument("--fps", type=float, default=24.0, metavar="F", help="video frame rate (24)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
     p.set_defaults(handler=_run_execute)
 
 
@@ -818,30 +962,22 @@ def _print_execution(result: object) -> None:
 
 def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
-    size: tuple[int, int], fps: float,
+    size: tuple[int, int], fps: float, progress: bool = True,
 ) -> object:  # fmt: skip
     from longvil.bench.dataset import load_task
     from longvil.io_utils import atomic_write_json
+    from longvil.progress import progress_bar
     from longvil.sim.execute import execute_program, read_program
 
     task = load_task(task_path)
     text = read_program(program)
-    progress = None
-    if sys.stderr.isatty():
-        from tqdm import tqdm
+    with progress_bar(desc="executing", unit="action", enabled=progress) as bar:
 
-        bar = tqdm(desc="executing", unit="action", file=sys.stderr)
-
-        def progress(done: int, total: int) -> None:
+        def on_action(done: int, total: int) -> None:
             bar.total = total
-            bar.n = done
-            bar.refresh()
+            bar.update(done - bar.n)
 
-    try:
-        result = execute_program(task, text, video=video, size=size, fps=fps, on_action=progress)
-    finally:
-        if progress is not None:
-            bar.close()
+        result = execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
     if json_path is not None:
         atomic_write_json(json_path, result.to_json())
     return result
@@ -849,7 +985,9 @@ def _execute_to(
 
 def _run_execute(args: argparse.Namespace) -> int:
     video = None if args.no_render else args.video
-    result = _execute_to(args.task, args.program, video, args.json, args.size, args.fps)
+    result = _execute_to(
+        args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress
+    )
     _print_execution(result)
     if video is not None:
         print(f"wrote {video}")
@@ -906,7 +1044,7 @@ IMITATE_VIDEO_SIZE = (320, 180)
 IMITATE_VIDEO_FPS = 15.0
 
 
-def _imitate_execute(out: Path, task: Path) -> None:
+def _imitate_execute(out: Path, task: Path, progress: bool) -> None:
     """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``).
 
     Writes execution.json and execution.mp4 into the run folder, before its report is written,
@@ -914,9 +1052,12 @@ def _imitate_execute(out: Path, task: Path) -> None:
     """
     result = _execute_to(
         task, out / "Result.json", out / "execution.mp4", out / "execution.json",
-        IMITATE_VIDEO_SIZE, IMITATE_VIDEO_FPS,
+        IMITATE_VIDEO_SIZE, IMITATE_VIDEO_FPS, progress,
     )  # fmt: skip
     _print_execution(result)
+
+
+def _print_execution_files(out: Path) -> None:
     print(f"wrote {out / 'execution.json'}, {out / 'execution.mp4'}")
 
 

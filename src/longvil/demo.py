@@ -6,19 +6,24 @@
 2. ``bench run`` with the offline vision backend (LongVIL, ablation D) into ``OUT/predictions``:
    keyframes, plan, plan reflection, code, code reflection, a ``report.html`` per video.
 3. Strict and official scores, and ``OUT/report.html`` (the benchmark report linking every run).
+
+A second demo into the same ``OUT`` reuses the predictions already in ``OUT/predictions`` (as a
+resumed ``bench run`` does) and says so before it starts; ``fresh=True`` (``longvil demo
+--fresh``) removes them first, so every video is run by the code installed now.
 """
 
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from longvil.bench.bench_report import Method, write_benchmark_report
 from longvil.bench.dataset import BenchSample, load_benchmark
-from longvil.bench.runner import RunSummary, run_benchmark
+from longvil.bench.runner import RunSummary, run_benchmark, sample_state
 from longvil.config import PipelineConfig
 from longvil.methods import MethodSample
 
@@ -38,6 +43,16 @@ class DemoResult:
     samples: list[BenchSample]
     run: RunSummary
     methods: list[Method]
+    #: the samples run (those with their video); the others are listed by :attr:`no_video`
+    runnable: list[BenchSample] = field(default_factory=list)
+    #: keys (``<id>_<condition>``) of the predictions reused from an earlier demo
+    reused: list[str] = field(default_factory=list)
+
+    @property
+    def no_video(self) -> list[BenchSample]:
+        """Samples of the benchmark whose video is absent (the real sample has no complex one)."""
+        keys = {s.key for s in self.runnable}
+        return [s for s in self.samples if s.key not in keys]
 
 
 def real_sample_root() -> Path:
@@ -94,12 +109,33 @@ def build_benchmark(data: Path, progress: bool) -> None:
     _copy_tree(synth, data)
 
 
-def run_demo(out: Path, progress: bool = True, jobs: int = 1) -> DemoResult:
+def reuse_note(reused: list[str], pred: Path) -> str:
+    """What a demo says before it reuses earlier predictions."""
+    return (
+        f"reusing {len(reused)} prediction(s) of an earlier demo in {pred} "
+        f"({', '.join(reused)}); run `longvil demo --fresh` to redo them with the code "
+        "installed now"
+    )
+
+
+def run_demo(
+    out: Path,
+    progress: bool = True,
+    jobs: int = 1,
+    fresh: bool = False,
+    notify: Callable[[str], None] | None = None,
+) -> DemoResult:
+    """The demo into ``out``; ``notify`` hears, before the run, which predictions are reused."""
     out = Path(out)
     data, pred = out / "benchmark", out / "predictions"
+    if fresh and pred.is_dir():
+        shutil.rmtree(pred)
     build_benchmark(data, progress)
     samples = load_benchmark(data)
     runnable = [s for s in samples if s.has_video]
+    reused = [s.key for s in runnable if sample_state(pred, s.key) != "todo"]
+    if reused and notify is not None:
+        notify(reuse_note(reused, pred))
     config = PipelineConfig(backend="vision", ablation="D")
     record: dict[str, Any] = {
         "method": "longvil",
@@ -112,4 +148,4 @@ def run_demo(out: Path, progress: bool = True, jobs: int = 1) -> DemoResult:
     )
     report = out / "report.html"
     methods = write_benchmark_report(samples, [("LongVIL (vision, D)", pred)], data, report)
-    return DemoResult(out, data, pred, report, samples, run, methods)
+    return DemoResult(out, data, pred, report, samples, run, methods, runnable, reused)

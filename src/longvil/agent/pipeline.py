@@ -21,7 +21,6 @@ docs/calls.md tabulates it).
 from __future__ import annotations
 
 import logging
-import sys
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -78,6 +77,7 @@ from longvil.errors import ConfigError, LongvilError, ModelReplyError
 from longvil.io_utils import atomic_write_json
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
+from longvil.progress import progress_scope
 from longvil.vlm.base import VLM
 from longvil.vlm.cache import Cache
 
@@ -239,15 +239,16 @@ class Pipeline:
         self._trace = trace
         started = time.monotonic()
         try:
-            return self._run(
-                Path(video),
-                check_objects(objects),
-                keyframes,
-                keyframes_final,
-                frames,
-                trace,
-                keyframe_dir,
-            )
+            with progress_scope(self.progress):  # the vision backend's object tracking too
+                return self._run(
+                    Path(video),
+                    check_objects(objects),
+                    keyframes,
+                    keyframes_final,
+                    frames,
+                    trace,
+                    keyframe_dir,
+                )
         except LongvilError as exc:
             trace.status, trace.error = "failed", str(exc)
             raise
@@ -505,19 +506,18 @@ class Pipeline:
             except ModelReplyError as exc:
                 return exc
 
-        from tqdm import tqdm
+        from longvil.progress import progress_bar
 
         with ThreadPoolExecutor(
             max_workers=max(1, min(cfg.concurrency, len(allowed) or 1))
         ) as pool:
             results = list(
-                tqdm(
+                progress_bar(
                     pool.map(run, allowed),
                     total=len(allowed),
                     desc="plan reflection",
                     unit="call",
-                    file=sys.stderr,
-                    disable=not self.progress,
+                    enabled=self.progress,
                     leave=False,
                 )
             )

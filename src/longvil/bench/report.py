@@ -42,14 +42,16 @@ def table_cells(rows: Sequence[Row], digits: int = 4) -> tuple[list[str], list[l
 
 
 def markdown_table(rows: Sequence[Row], digits: int = 4) -> str:
-    """The paper's main table in Markdown (a group header row, then EMA/FSA/SMS)."""
+    """The paper's main table in Markdown.
+
+    Markdown tables have one header row, so it names both levels of the paper's header:
+    ``Level 1 EMA``, ``Level 1 FSA`` … ``Total SMS`` (a second row of EMA/FSA/SMS would be
+    rendered as the first row of the body)."""
     groups, body = table_cells(rows, digits)
-    head = ["Method"] + [g if i == 0 else "" for g in groups for i in range(len(METRICS))]
-    sub = [""] + list(METRICS) * len(groups)
+    head = ["Method"] + [f"{g} {m}" for g in groups for m in METRICS]
     lines = [
         "| " + " | ".join(head) + " |",
         "|" + "|".join([":---"] + [":---:"] * (len(head) - 1)) + "|",
-        "| " + " | ".join(sub) + " |",
     ]
     lines += ["| " + " | ".join(r) + " |" for r in body]
     return "\n".join(lines) + "\n"

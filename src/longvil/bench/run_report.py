@@ -208,8 +208,13 @@ def trace_section(trace: dict[str, Any]) -> str:
 
 
 def render_run_report(
-    run_dir: Path, task: TaskSample | None = None, title: str | None = None
+    run_dir: Path,
+    task: TaskSample | None = None,
+    title: str | None = None,
+    location: Path | None = None,
 ) -> str:
+    """The page for the run in ``run_dir``; ``location`` is the folder it is published as (when
+    ``run_dir`` is a staging folder renamed into place afterwards)."""
     run_dir = Path(run_dir)
     result = _load(run_dir / "Result.json")
     plan = _load(run_dir / "plan.json")
@@ -287,13 +292,16 @@ def render_run_report(
     failure = _load(run_dir / "failure.json")
     if failure:
         body.append(f"<h2>Failure</h2><pre>{H.esc(failure.get('error', ''))}</pre>")
-    name = title or (task.id if task is not None else run_dir.name)
-    return H.page(f"longvil run: {name}", "\n".join(body), subtitle=str(run_dir))
+    name = title or (task.id if task is not None else (location or run_dir).name)
+    return H.page(f"longvil run: {name}", "\n".join(body), subtitle=str(location or run_dir))
 
 
 def write_run_report(
-    run_dir: Path, task: TaskSample | None = None, title: str | None = None
+    run_dir: Path,
+    task: TaskSample | None = None,
+    title: str | None = None,
+    location: Path | None = None,
 ) -> Path:
     out = Path(run_dir) / REPORT_FILE
-    atomic_write_text(out, render_run_report(run_dir, task, title))
+    atomic_write_text(out, render_run_report(run_dir, task, title, location))
     return out

@@ -180,7 +180,7 @@ def run_benchmark(
     config: dict[str, Any] | None = None,
 ) -> RunSummary:
     """Run ``fn`` over every sample not yet finished under ``pred_root``."""
-    from tqdm import tqdm
+    from longvil.progress import progress_bar
 
     pred_root = Path(pred_root)
     pred_root.mkdir(parents=True, exist_ok=True)
@@ -199,13 +199,12 @@ def run_benchmark(
             todo.append(s)
     summary = RunSummary(len(samples), skipped, 0, 0, 0, 0.0, 0.0)
     t0 = time.perf_counter()
-    bar = tqdm(
+    bar = progress_bar(
         total=len(samples),
         initial=skipped,
         desc="bench run",
         unit="video",
-        disable=not progress,
-        file=sys.stderr,
+        enabled=progress,
         dynamic_ncols=True,
     )
 

@@ -10,7 +10,6 @@ something on it is no reference for *left of*, a block inside the box is not a s
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -26,6 +25,7 @@ from longvil.perception.events import DrawerAction, Event, Move, manipulation_ev
 from longvil.perception.relations import Judgement, World, judge
 from longvil.perception.segment import downscale
 from longvil.perception.tracking import Tracking, track
+from longvil.progress import current_progress
 
 #: analysed frames per second of video
 ANALYSIS_FPS = 15.0
@@ -121,9 +121,9 @@ def _with_progress(
     if not show:
         yield from it
         return
-    from tqdm import tqdm
+    from longvil.progress import progress_bar
 
-    with tqdm(total=total, desc="tracking objects", unit="frame", leave=False) as bar:
+    with progress_bar(total=total, desc="tracking objects", unit="frame", leave=False) as bar:
         last = 0
         for i, rgb in it:
             yield i, rgb
@@ -228,7 +228,7 @@ def analyse(
     stride = max(1, round(fps / ANALYSIS_FPS))
     first = frames.read(0)
     scale = min(1.0, ANALYSIS_MAX_SIDE / max(first.shape[0], first.shape[1]))
-    show = sys.stderr.isatty() if progress is None else progress
+    show = current_progress() if progress is None else progress
     it = _with_progress(_frames_of(video, frames, stride), count, show)
     tr = track(it, list(objects), fps, count, stride, scale)
     notes = list(tr.notes)

@@ -89,7 +89,7 @@ class MediaPipeTracker:
         }
 
     def track(self, video: VideoReader, progress: bool = False) -> HandTracks:
-        from tqdm import tqdm
+        from longvil.progress import progress_bar
 
         quiet = not log.isEnabledFor(logging.DEBUG)
         labels = list(HANDEDNESS)
@@ -99,12 +99,12 @@ class MediaPipeTracker:
             engine = _HandsEngine(self)
             details["graph"] = engine.kind
             try:
-                bar = tqdm(
+                bar = progress_bar(
                     video,
                     total=video.frame_count,
                     desc="tracking hands (mediapipe)",
                     unit="frame",
-                    disable=not progress,
+                    enabled=progress,
                     file=stderr,
                     mininterval=0.5,
                     dynamic_ncols=True,

@@ -113,17 +113,17 @@ class SkinTracker:
         self.memory_limit_mb = float(memory_limit_mb)
 
     def track(self, video: VideoReader, progress: bool = False) -> HandTracks:
-        from tqdm import tqdm
+        from longvil.progress import progress_bar
 
         side = self._side_for(video)
         small: list[NDArray[Any]] = []
         sizes: list[tuple[int, int]] = []
-        for frame in tqdm(
+        for frame in progress_bar(
             video,
             total=video.frame_count,
             desc="tracking hands (skin)",
             unit="frame",
-            disable=not progress,
+            enabled=progress,
             mininterval=0.5,
             dynamic_ncols=True,
         ):
@@ -135,11 +135,11 @@ class SkinTracker:
         h, w = small[0].shape[:2]
         full_w, full_h = sizes[0]
         seg = _Segmenter(small, video.fps, self.min_area_fraction, self.static_fraction)
-        steps = tqdm(
+        steps = progress_bar(
             range(n),
             desc="finding the hand (skin)",
             unit="frame",
-            disable=not progress,
+            enabled=progress,
             mininterval=0.5,
         )
         blobs = [seg.locate(i) for i in steps]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
-import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -164,18 +163,17 @@ def generate(options: SynthOptions) -> SynthResult:
 def _render_all(
     root: Path, tasks: Sequence[SynthTask], options: SynthOptions, conditions: tuple[str, ...]
 ) -> list[VideoSummary]:
-    from tqdm import tqdm
+    from longvil.progress import progress_bar
 
     jobs = [
         (str(root), t, options.seed, i, conditions, options.size, options.fps)
         for i, t in enumerate(tasks)
     ]
-    bar = tqdm(
+    bar = progress_bar(
         total=len(jobs) * len(conditions),
         desc="rendering",
         unit="video",
-        file=sys.stderr,
-        disable=not options.progress,
+        enabled=options.progress,
     )
     out: list[VideoSummary] = []
     try:

@@ -28,7 +28,6 @@ gripper's dimensions, never by running the simulator.
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -556,10 +555,10 @@ def sample_benchmark(
     tasks: list[SynthTask] = []
     counters: dict[tuple[int, int, str], int] = {}
     plan = task_plan(n_tasks, levels)
-    from tqdm import tqdm
+    from longvil.progress import progress_bar
 
     for index, (level, task_class) in enumerate(
-        tqdm(plan, desc="sampling tasks", unit="task", file=sys.stderr, disable=not progress)
+        progress_bar(plan, desc="sampling tasks", unit="task", enabled=progress)
     ):
         task = sample_task(task_rng(seed, index), level, task_class, max_actions=max_actions)
         key = (level, task.horizon, task_class)
