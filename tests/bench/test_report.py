@@ -62,3 +62,15 @@ def test_text_table_has_same_cells() -> None:
     for cell in ("0.5000", "0.2500", "0.7500", "1.0000", "Level 1", "Level 3", "Total"):
         assert cell in text and cell in md
     assert "–" in md  # levels without samples
+
+
+def test_markdown_has_one_header_row() -> None:
+    """Markdown renders the row after the separator as body: EMA/FSA/SMS must be in the header."""
+    rows = [("m", {"overall": {"EMA": 0.5, "FSA": 0.25, "SMS": 0.75}, "by_level": {}})]
+    lines = markdown_table(rows).splitlines()
+    assert set(lines[1]) <= set("|:-")  # the separator is the second line
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    assert head[:4] == ["Method", "Level 1 EMA", "Level 1 FSA", "Level 1 SMS"]
+    assert head[-1] == "Total SMS"
+    body = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines[2:]]
+    assert [r[0] for r in body] == ["m"]  # no row of metric names among the methods

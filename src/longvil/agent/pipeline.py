@@ -38,6 +38,7 @@ from longvil.agent.frames import (
     open_frames,
     video_fingerprint,
 )
+from longvil.agent.keyframe_files import pack_files, unpack_files
 from longvil.agent.outputs import ImitationResult, write_outputs
 from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.pictures import keyframe_sheet
@@ -203,11 +204,16 @@ class Pipeline:
                 + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
             )
             hit = cache.get(KEYFRAME_NAMESPACE, key)
-            if isinstance(hit, dict):
+            if isinstance(hit, dict) and isinstance(hit.get("keyframes"), dict):
                 try:
-                    return Keyframes.model_validate(hit)
+                    cached = Keyframes.model_validate(hit["keyframes"])
                 except ValueError:
-                    pass
+                    cached = None
+                # the extractor's files too, so a cached run writes what an uncached one does
+                if cached is not None and (
+                    out_dir is None or unpack_files(hit.get("files"), out_dir)
+                ):
+                    return cached
         kf = self.extractor(
             video,
             True,
@@ -218,7 +224,10 @@ class Pipeline:
             self.progress,
         )
         if cache is not None:
-            cache.put(KEYFRAME_NAMESPACE, key, kf.model_dump(mode="json"))
+            files = pack_files(out_dir)
+            cache.put(
+                KEYFRAME_NAMESPACE, key, {"keyframes": kf.model_dump(mode="json"), "files": files}
+            )
         return kf
 
     # -- run ----------------------------------------------------------------------------------

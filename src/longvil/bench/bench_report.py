@@ -38,12 +38,18 @@ def _levels(methods: Sequence[Method]) -> list[str]:
     return list(PAPER_LEVELS) + sorted(present - set(PAPER_LEVELS), key=int)
 
 
+#: the columns of each level group: the three metrics and how many samples they average
+COLUMNS = (*METRICS, "n")
+
+
 def level_condition_table(methods: Sequence[Method], mode: str) -> str:
+    """Level × condition, one row per method and condition; each group has an ``n`` column:
+    the samples its means average (official mode leaves out what upstream drops)."""
     levels = _levels(methods)
     groups = [f"Level {lvl}" for lvl in levels] + ["Total"]
     header = [
-        [("Method", 1), ("Condition", 1)] + [(g, len(METRICS)) for g in groups],
-        [("", 1), ("", 1)] + [(m, 1) for _ in groups for m in METRICS],
+        [("Method", 1), ("Condition", 1)] + [(g, len(COLUMNS)) for g in groups],
+        [("", 1), ("", 1)] + [(m, 1) for _ in groups for m in COLUMNS],
     ]
     digits = 3 if mode == "official" else 4
     rows: list[list[object]] = []
@@ -55,11 +61,57 @@ def level_condition_table(methods: Sequence[Method], mode: str) -> str:
             row: list[object] = [m.name, cond]
             for lvl in levels:
                 agg = aggregate([s for s in subset if str(s.level) == lvl], ev.mode)
-                row += [_fmt(agg[k], digits) for k in METRICS]
+                row += [_fmt(agg[k], digits) for k in METRICS] + [agg["n"]]
             agg = aggregate(subset, ev.mode)
-            row += [_fmt(agg[k], digits) for k in METRICS]
+            row += [_fmt(agg[k], digits) for k in METRICS] + [agg["n"]]
             rows.append(row)
     return H.table(header, rows, left_cols=2)
+
+
+#: why a sample is not in an average, by status
+LEFT_OUT_REASONS = {
+    "undefined_upstream": "the published evaluate.py raises or never ends on them, so upstream "
+    "drops them",
+    "missing": "no Result.json; official mode leaves them out as upstream does (strict scores "
+    "them 0)",
+    "no_video": "the benchmark has no video for them and there is no prediction",
+}
+
+
+def left_out_note(methods: Sequence[Method], mode: str) -> str:
+    """How many samples each method's ``mode`` averages leave out, and why (with the first few
+    samples and upstream's reason)."""
+    parts = []
+    for m in methods:
+        ev = m.strict if mode == "strict" else m.official
+        out = [s for s in ev.samples if not s.counted]
+        no_video = ev.counts.get("no_video", 0)
+        if not out and not no_video:
+            continue
+        by_status: dict[str, list[str]] = {}
+        for s in out:
+            by_status.setdefault(s.status, []).append(
+                f"{s.id}_{s.condition}" + (f" ({s.detail[:120]})" if s.detail else "")
+            )
+        items = []
+        for status, keys in sorted(by_status.items()):
+            shown = "; ".join(keys[:3]) + (f"; … {len(keys) - 3} more" if len(keys) > 3 else "")
+            why = LEFT_OUT_REASONS.get(status, status)
+            items.append(
+                f"<li><b>{len(keys)} {H.esc(status)}</b>: {H.esc(why)} — {H.esc(shown)}</li>"
+            )
+        if no_video:
+            items.append(
+                f"<li><b>{no_video} no_video</b>: {H.esc(LEFT_OUT_REASONS['no_video'])}</li>"
+            )
+        total = len(out) + no_video
+        parts.append(
+            f"<p>{H.esc(m.name)}: {total} sample(s) left out of these averages:</p>"
+            f"<ul>{''.join(items)}</ul>"
+        )
+    if not parts:
+        return f'<p class="muted">Every sample is in the {H.esc(mode)} averages.</p>'
+    return '<div class="left-out">' + "".join(parts) + "</div>"
 
 
 def class_table(methods: Sequence[Method]) -> str:
@@ -78,22 +130,59 @@ def class_table(methods: Sequence[Method]) -> str:
     return H.table(header, rows)
 
 
+#: marker and line style per method, so that methods with equal scores stay told apart
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+_DASHES = ("-", "--", "-.", ":")
+
+
+def horizon_points(m: Method, metric: str) -> tuple[list[int], list[float], list[int]]:
+    """Horizons, the mean strict ``metric`` at each, and how many samples each mean holds."""
+    by_h: dict[int, list[float]] = {}
+    for s in m.strict.samples:
+        by_h.setdefault(s.horizon, []).append(float(getattr(s, metric)))
+    hs = sorted(by_h)
+    return hs, [sum(by_h[h]) / len(by_h[h]) for h in hs], [len(by_h[h]) for h in hs]
+
+
 def horizon_plot(methods: Sequence[Method]) -> bytes:
+    """EMA and SMS against task horizon: integer ticks at the horizons present, every method
+    with its own marker and dash, dodged sideways a little so that coinciding lines both show,
+    and a lone point drawn large with its value written beside it."""
     import matplotlib
     import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    horizons = sorted({s.horizon for m in methods for s in m.strict.samples})
+    width = 0.08 * (len(methods) - 1)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
     for ax, metric in zip(axes, ("EMA", "SMS"), strict=True):
-        for m in methods:
-            by_h: dict[int, list[float]] = {}
-            for s in m.strict.samples:
-                by_h.setdefault(s.horizon, []).append(float(getattr(s, metric)))
-            hs = sorted(by_h)
-            ax.plot(hs, [sum(by_h[h]) / len(by_h[h]) for h in hs], marker="o", label=m.name)
-        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+        for k, m in enumerate(methods):
+            hs, means, ns = horizon_points(m, metric)
+            dodge = (k / max(len(methods) - 1, 1) - 0.5) * width if len(methods) > 1 else 0.0
+            xs = [h + dodge for h in hs]
+            lone = len(hs) == 1
+            ax.plot(
+                xs,
+                means,
+                marker=_MARKERS[k % len(_MARKERS)],
+                linestyle=_DASHES[k % len(_DASHES)],
+                markersize=9 if lone else 6,
+                linewidth=2.2 - 0.3 * (k % 3),
+                alpha=0.9,
+                label=m.name + (f" (one horizon, n={ns[0]})" if lone else ""),
+            )
+            if lone:
+                ax.annotate(
+                    f"{means[0]:.2f}", (xs[0], means[0]), xytext=(8, 6), textcoords="offset points"
+                )
+        if horizons and len(horizons) <= 20:
+            ax.set_xticks(horizons)
+        else:
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+        if horizons:
+            ax.set_xlim(horizons[0] - 0.6, horizons[-1] + 0.6)
         ax.set_xlabel("task horizon (atomic actions)")
         ax.set_title(f"{metric} (strict)")
         ax.set_ylim(-0.03, 1.03)
@@ -133,14 +222,95 @@ def worst_samples(m: Method, out_dir: Path, n: int = 12) -> str:
     )
 
 
+def _latest(rec: dict[str, Any]) -> dict[str, Any]:
+    """The record of the latest invocation: ``run.json`` itself, or the last of its
+    ``invocations`` when it keeps one per ``bench run``."""
+    runs = rec.get("invocations")
+    if isinstance(runs, list) and runs and isinstance(runs[-1], dict):
+        return runs[-1]
+    return rec
+
+
+def _get(d: Any, *keys: str) -> Any:
+    for k in keys:
+        d = d.get(k) if isinstance(d, dict) else None
+    return d
+
+
+def run_settings(rec: dict[str, Any]) -> list[tuple[str, str]]:
+    """The settings of a run that matter when comparing rows: method, backend, model,
+    ablation, code generation, versions, revision (empty values left out)."""
+    latest = _latest(rec)
+    cfg = latest.get("config") if isinstance(latest.get("config"), dict) else {}
+    pipe = _get(cfg, "pipeline") or {}
+    vlm = _get(pipe, "vlm") or {}
+    backend = str(pipe.get("backend") or "")
+    roles = pipe.get("roles") or {}
+    if roles and isinstance(roles, dict):
+        backend += " (" + ", ".join(f"{k}={v}" for k, v in sorted(roles.items())) + ")"
+    model = vlm.get("model") or vlm.get("preset") or ""
+    if model and vlm.get("base_url"):
+        model = f"{model} at {vlm['base_url']}"
+    codegen = pipe.get("codegen") or ""
+    if codegen and pipe.get("code_verify"):
+        codegen = f"{codegen}, code verify {pipe['code_verify']}"
+    versions = latest.get("versions") or {}
+    rows = [
+        ("method", str(cfg.get("method") or "")),
+        ("backend", backend),
+        ("model", str(model)),
+        (
+            "ablation",
+            str(pipe.get("ablation") or "") if cfg.get("method", "longvil") == "longvil" else "",
+        ),
+        ("codegen", str(codegen)),
+        (
+            "temperature",
+            "" if pipe.get("temperature") in (None, 0, 0.0) else str(pipe["temperature"]),
+        ),
+        (
+            "versions",
+            ", ".join(f"{k} {v}" for k, v in versions.items())
+            if isinstance(versions, dict)
+            else "",
+        ),
+        ("revision", str(latest.get("git_revision") or "")),
+        ("command", " ".join(str(c) for c in latest.get("command") or [])),
+    ]
+    summary = latest.get("summary")
+    if isinstance(summary, dict):
+        rows.append(
+            (
+                "outcome",
+                f"{summary.get('done', 0)} run, {summary.get('skipped_as_finished', 0)} already "
+                f"finished, {summary.get('failed', 0)} failed; {summary.get('calls', 0)} model "
+                f"call(s), ${float(summary.get('cost_usd', 0.0)):.4f}, "
+                f"{float(summary.get('seconds', 0.0)):.0f} s",
+            )
+        )
+    runs = rec.get("invocations")
+    if isinstance(runs, list) and len(runs) > 1:
+        rows.append(("invocations", f"{len(runs)} (the latest shown; all in the JSON below)"))
+    return [(k, v) for k, v in rows if v]
+
+
 def run_record(pred: Path) -> str:
+    """The run's settings as a short table, its whole ``run.json`` folded below, and its
+    failed samples."""
     path = pred / RUN_FILE
     parts = []
     if path.is_file():
         try:
             rec = json.loads(path.read_text(encoding="utf-8"))
-            parts.append(f"<pre>{H.esc(json.dumps(rec, indent=2)[:4000])}</pre>")
-        except (OSError, json.JSONDecodeError):
+        except (OSError, ValueError):
+            rec = None
+        if isinstance(rec, dict):
+            parts.append(
+                H.table(["setting", "value"], run_settings(rec), left_cols=2)
+                + f"<details><summary>{H.esc(RUN_FILE)} in full</summary>"
+                f"<pre>{H.esc(json.dumps(rec, indent=2))}</pre></details>"
+            )
+        else:
             parts.append('<p class="muted">run.json unreadable</p>')
     fails = sorted(pred.glob(f"*/{FAILURE_FILE}"))
     if fails:
@@ -207,8 +377,10 @@ def render_benchmark_report(methods: Sequence[Method], data_root: Path, out: Pat
         "(samples it drops are left out, as upstream does).</p>",
         "<h2>Strict metrics by level and condition</h2>",
         level_condition_table(methods, "strict"),
+        left_out_note(methods, "strict"),
         "<h2>Official metrics by level and condition</h2>",
         level_condition_table(methods, "official"),
+        left_out_note(methods, "official"),
         "<h2>Scores against task horizon</h2>",
         H.img(horizon_plot(methods), "EMA and SMS against task horizon"),
         "<h2>By task class (strict)</h2>",

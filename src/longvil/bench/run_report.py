@@ -20,6 +20,14 @@ from longvil.io_utils import atomic_write_text
 
 REPORT_FILE = "report.html"
 
+#: under the keyframe strip: what its labels mean
+STRIP_LEGEND = (
+    '<p class="legend">Each tile is labelled with its frame number. '
+    "<b>Frame N +</b>: a frame added by keyframe completion (between two keyframes further "
+    "apart than Δ, the hand-visible frames nearest to one and two thirds of the gap); the "
+    "others are minima of the hand's smoothed speed.</p>"
+)
+
 
 def _load(path: Path) -> Any:
     try:
@@ -133,11 +141,19 @@ def diff_section(task: TaskSample, result: dict[str, Any] | None) -> str:
             diverged = True
         rows.append([str(i + 1), g, p, "✓" if g == p else "✗"])
         classes.append("good" if same else "bad")
+    legend = (
+        '<p class="legend"><span class="swatch good"></span> same action as the ground truth, '
+        "in the common prefix that SMS counts · "
+        '<span class="swatch bad"></span> from the first difference on: SMS stops counting '
+        "there, so a row after it is shaded red even when its action matches (✓) · ✓ / ✗: "
+        "this row's actions are equal / differ</p>"
+    )
     summary = (
         f"<p>Strict: EMA <b>{out.EMA:.0f}</b>, FSA <b>{out.FSA:.0f}</b>, SMS <b>{out.SMS:.3f}</b> "
         f"({H.esc(out.status)}){' — ' + H.esc(out.detail) if out.detail else ''}</p>"
     )
-    return summary + H.table(["#", "ground truth", "prediction", ""], rows, classes, left_cols=3)
+    table = H.table(["#", "ground truth", "prediction", ""], rows, classes, left_cols=3)
+    return summary + table + legend
 
 
 def outcome_section(steps: list[dict[str, Any]]) -> str:
@@ -258,6 +274,8 @@ def render_run_report(
     for path, heading, alt in pictures:
         if path.is_file():
             body.append(f"<h2>{H.esc(heading)}</h2>{H.img_file(path, alt)}")
+            if path.name == "keyframes.png":
+                body.append(STRIP_LEGEND)
     if plan:
         body.append("<h2>Plan, verdicts and corrections</h2>" + plan_section(plan))
     elif trace and trace.get("steps"):
