@@ -86,3 +86,35 @@ def test_extraction_is_injected_and_cached(frames: Any, tmp_path: Path) -> None:
     ]  # extracted once, then from the cache
     assert cache.count("keyframes") == 1
     assert RECORDED_KEYFRAMES  # (the recorded upstream keyframes are what the CLI tests pass)
+
+
+def test_a_cached_extraction_writes_the_same_keyframe_files(frames: Any, tmp_path: Path) -> None:
+    """The second run, served from the cache, still gets keyframes/ (speed plot and all)."""
+    calls: list[Path | None] = []
+
+    def extractor(
+        video: Path, completion: bool, condition: str, delta: int | None, hands: str,
+        out_dir: Path | None = None, progress: bool = False,
+    ) -> Keyframes:  # fmt: skip
+        calls.append(out_dir)
+        assert out_dir is not None
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "speed_plot.png").write_bytes(b"\x89PNG plot " + bytes(range(256)))
+        (out_dir / "keyframes.json").write_text('{"keyframes": [0, 75, 311]}')
+        return Keyframes(fps=30.0, frame_count=312, initial=[0, 75, 311], final=[0, 75, 311],
+                         completion="paper", source="test")  # fmt: skip
+
+    cache = Cache(tmp_path / "cache")
+    written = []
+    for k in range(2):
+        pipe = Pipeline(
+            PipelineConfig(backend="scripted"),
+            extractor=extractor,
+            vlms={"scripted": ScriptedVLM(['{"actions": []}'])},
+            cache=cache,
+        )
+        out = tmp_path / f"run{k}" / "keyframes"
+        pipe.run(VIDEO, OBJECTS, frames=frames, keyframe_dir=out)
+        written.append({p.name: p.read_bytes() for p in out.iterdir()})
+    assert len(calls) == 1  # the second run was served from the cache
+    assert written[1] == written[0] and set(written[0]) == {"speed_plot.png", "keyframes.json"}

@@ -96,6 +96,21 @@ def test_run_report_shows_plan_corrections_and_diff(
     assert OBJECTS_ARG.split(",")[0] in html
 
 
+def test_run_report_explains_the_strip_and_the_diff(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = run(tmp_path, monkeypatch)
+    html = (out / "report.html").read_text()
+    strip = html.split("Keyframes the planner saw", 1)[1].split("<h2>", 1)[0]
+    assert "<b>Frame N +</b>: a frame added by keyframe completion" in strip
+    diff = html.split("Against the ground truth", 1)[1].split("<h2>", 1)[0]
+    assert (
+        '<span class="swatch good"></span>' in diff and '<span class="swatch bad"></span>' in diff
+    )
+    assert "shaded red even when its action matches" in diff
+    assert f'<p class="sub">{out}</p>' in html  # the report names the published folder
+
+
 @needs_browser
 def test_run_report_renders_in_chromium(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = run(tmp_path, monkeypatch)
@@ -103,6 +118,8 @@ def test_run_report_renders_in_chromium(tmp_path: Path, monkeypatch: pytest.Monk
     assert page.tables >= 3
     assert page.images and all(i["complete"] and i["w"] > 200 for i in page.images)
     assert "Against the ground truth" in page.text and "green cuboid" in page.text
+    assert "Frame N +: a frame added by keyframe completion" in page.text
+    assert "shaded red even when its action matches" in page.text
     assert has_table_grid(page.screenshot)
     # The keyframe strip is really drawn: its on-screen pixels vary like video frames with
     # coloured blocks, not like an empty box.

@@ -145,6 +145,11 @@ def horizon_points(m: Method, metric: str) -> tuple[list[int], list[float], list
 
 
 def horizon_plot(methods: Sequence[Method]) -> bytes:
+    """:func:`horizon_figure` as PNG bytes."""
+    return H.figure_png(horizon_figure(methods))
+
+
+def horizon_figure(methods: Sequence[Method]) -> Any:
     """EMA and SMS against task horizon: integer ticks at the horizons present, every method
     with its own marker and dash, dodged sideways a little so that coinciding lines both show,
     and a lone point drawn large with its value written beside it."""
@@ -158,6 +163,7 @@ def horizon_plot(methods: Sequence[Method]) -> bytes:
     width = 0.08 * (len(methods) - 1)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
     for ax, metric in zip(axes, ("EMA", "SMS"), strict=True):
+        labelled: set[tuple[int, float]] = set()  # one value label per point, however many share it
         for k, m in enumerate(methods):
             hs, means, ns = horizon_points(m, metric)
             dodge = (k / max(len(methods) - 1, 1) - 0.5) * width if len(methods) > 1 else 0.0
@@ -173,9 +179,16 @@ def horizon_plot(methods: Sequence[Method]) -> bytes:
                 alpha=0.9,
                 label=m.name + (f" (one horizon, n={ns[0]})" if lone else ""),
             )
-            if lone:
+            if lone and (hs[0], round(means[0], 2)) not in labelled:
+                labelled.add((hs[0], round(means[0], 2)))
+                below = means[0] > 0.85  # keep the label inside the axes, clear of the title
                 ax.annotate(
-                    f"{means[0]:.2f}", (xs[0], means[0]), xytext=(8, 6), textcoords="offset points"
+                    f"{means[0]:.2f}",
+                    (hs[0], means[0]),
+                    xytext=(0, -16 if below else 9),
+                    textcoords="offset points",
+                    ha="center",
+                    fontsize=9,
                 )
         if horizons and len(horizons) <= 20:
             ax.set_xticks(horizons)
@@ -188,8 +201,8 @@ def horizon_plot(methods: Sequence[Method]) -> bytes:
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("mean score")
-    axes[1].legend(loc="lower left", fontsize=8)
-    return H.figure_png(fig)
+    axes[1].legend(loc="best", fontsize=8)
+    return fig
 
 
 def worst_samples(m: Method, out_dir: Path, n: int = 12) -> str:

@@ -28,8 +28,8 @@ img.wide{max-width:100%;border:1px solid #dde;border-radius:4px}
 .muted{color:#778}.diff-del{background:#ffe0e0}.diff-add{background:#dcffe0}
 .grid{display:flex;flex-wrap:wrap;gap:12px}
 .legend{color:#556;font-size:0.9em}
-.swatch{display:inline-block;width:1.1em;height:0.9em;border:1px solid #ccd;vertical-align:-0.1em}
-.swatch.good{background:#f1fbf3}.swatch.bad{background:#fff3f1}
+.swatch{display:inline-block;width:1.1em;height:0.9em;border:2px solid;vertical-align:-0.1em}
+.swatch.good{background:#f1fbf3;border-color:#6fb472}.swatch.bad{background:#fff3f1;border-color:#e0867a}
 details{margin:8px 0}summary{cursor:pointer;color:#445}
 """
 
