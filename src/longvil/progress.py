@@ -85,9 +85,11 @@ def _clock(seconds: float | None) -> str:
     return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
 
 
-class LineProgress(tqdm):  # type: ignore[type-arg]
+class LineProgress(tqdm):  # type: ignore[misc]
     """A tqdm bar that writes whole lines, at most one per interval, plus a heartbeat line when
     nothing moved for an interval (a long step must not look like a hang)."""
+
+    last_print_n: float
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         interval = progress_interval()
@@ -170,7 +172,7 @@ def progress_bar(
     enabled: bool = True,
     file: IO[str] | None = None,
     **kwargs: Any,
-) -> tqdm:  # type: ignore[type-arg]
+) -> Any:
     """A progress bar on ``file`` (stderr): tqdm's on a terminal, :class:`LineProgress`
     otherwise; ``enabled=False`` shows nothing.  Other keyword arguments go to tqdm."""
     stream = sys.stderr if file is None else file

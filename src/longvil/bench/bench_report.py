@@ -254,7 +254,8 @@ def run_settings(rec: dict[str, Any]) -> list[tuple[str, str]]:
     """The settings of a run that matter when comparing rows: method, backend, model,
     ablation, code generation, versions, revision (empty values left out)."""
     latest = _latest(rec)
-    cfg = latest.get("config") if isinstance(latest.get("config"), dict) else {}
+    found = latest.get("config")
+    cfg: dict[str, Any] = found if isinstance(found, dict) else {}
     pipe = _get(cfg, "pipeline") or {}
     vlm = _get(pipe, "vlm") or {}
     backend = str(pipe.get("backend") or "")
