@@ -13,7 +13,6 @@ from pathlib import Path
 
 import pytest
 
-from longvil.progress import LineProgress, progress_bar
 from longvil.vlm.testing import ChatServer
 from tests.agent.support import API_KEY, KEYFRAMES_ARG, OBJECTS_ARG, VIDEO, plan_json
 from tests.conftest import REPO
@@ -21,6 +20,8 @@ from tests.sim.support import BLOCKS, write_task
 
 
 def test_a_bar_off_a_terminal_writes_whole_lines(monkeypatch: pytest.MonkeyPatch) -> None:
+    from longvil.progress import LineProgress, progress_bar
+
     monkeypatch.setenv("LONGVIL_PROGRESS_INTERVAL", "0.2")
     log = io.StringIO()  # not a terminal
     bar = progress_bar(range(6), desc="working", unit="step", file=log)
@@ -36,6 +37,8 @@ def test_a_bar_off_a_terminal_writes_whole_lines(monkeypatch: pytest.MonkeyPatch
 
 
 def test_a_long_step_still_gets_a_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    from longvil.progress import progress_bar
+
     monkeypatch.setenv("LONGVIL_PROGRESS_INTERVAL", "0.2")
     log = io.StringIO()
     with progress_bar(desc="one long step", unit="call", total=1, file=log) as bar:
@@ -47,6 +50,8 @@ def test_a_long_step_still_gets_a_line(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_disabled_shows_nothing() -> None:
+    from longvil.progress import progress_bar
+
     log = io.StringIO()
     with progress_bar(desc="quiet", total=2, enabled=False, file=log) as bar:
         bar.update(2)

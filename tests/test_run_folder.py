@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 
 from longvil.cli import main
-from longvil.run_folder import staged_run
 from longvil.vlm.testing import ChatServer, Fault, RoleScript
 from tests.agent.support import API_KEY, KEYFRAMES_ARG, OBJECTS_ARG, VIDEO, plan_json
 
@@ -20,7 +19,7 @@ pytestmark = pytest.mark.skipif(not VIDEO.is_file(), reason="../shared sample vi
 def imitate_args(url: str, out: Path) -> list[str]:
     return ["imitate", str(VIDEO), "--objects", OBJECTS_ARG, "--out", str(out),
             "--backend", "openai", "--base-url", url, "--keyframes", KEYFRAMES_ARG,
-            "--backoff", "0.01", "--retries", "0", "--no-progress"]  # fmt: skip
+            "--backoff", "0.01", "--retries", "0"]  # fmt: skip
 
 
 @pytest.fixture
@@ -56,6 +55,8 @@ def test_a_failed_imitate_marks_out_failed_and_drops_the_old_result(
 
 
 def test_a_run_folder_is_replaced_whole(tmp_path: Path) -> None:
+    from longvil.run_folder import staged_run
+
     out = tmp_path / "out"
     with staged_run(out) as stage:
         (stage / "Result.json").write_text("{}")
