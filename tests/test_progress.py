@@ -31,9 +31,20 @@ def test_a_bar_off_a_terminal_writes_whole_lines(monkeypatch: pytest.MonkeyPatch
     text = log.getvalue()
     assert "\r" not in text and text.endswith("\n")
     lines = text.splitlines()
-    assert lines[0].startswith("longvil: working: 0/6 step (0%)")
+    assert all(ln.startswith("longvil: working: ") and "/6 step (" in ln for ln in lines)
     assert lines[-1].startswith("longvil: working: 6/6 step (100%)")
-    assert 3 <= len(lines) <= 6  # periodic, not one per step
+    assert 2 <= len(lines) <= 5  # periodic, not one per step
+
+
+def test_a_quick_loop_writes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A command done (or failed on bad input) within the first interval keeps stderr clean."""
+    from longvil.progress import progress_bar
+
+    monkeypatch.setenv("LONGVIL_PROGRESS_INTERVAL", "5")
+    log = io.StringIO()
+    for _ in progress_bar(range(100), desc="quick", file=log):
+        pass
+    assert log.getvalue() == ""
 
 
 def test_a_long_step_still_gets_a_line(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -45,7 +56,7 @@ def test_a_long_step_still_gets_a_line(monkeypatch: pytest.MonkeyPatch) -> None:
         time.sleep(0.9)  # nothing moves: the heartbeat says it is still at it
         bar.update(1)
     lines = log.getvalue().splitlines()
-    assert sum(line.startswith("longvil: one long step: 0/1 call") for line in lines) >= 3
+    assert sum(line.startswith("longvil: one long step: 0/1 call") for line in lines) >= 2
     assert lines[-1].startswith("longvil: one long step: 1/1 call (100%)")
 
 
@@ -58,10 +69,10 @@ def test_disabled_shows_nothing() -> None:
     assert log.getvalue() == ""
 
 
-def run_to_files(tmp_path: Path, *argv: str) -> tuple[int, str, str]:
+def run_to_files(tmp_path: Path, *argv: str, interval: str = "0.5") -> tuple[int, str, str]:
     """Run ``longvil ARGV`` with stdout and stderr redirected to files (not a terminal)."""
     out, err = tmp_path / "stdout.log", tmp_path / "stderr.log"
-    env = {**os.environ, "LONGVIL_PROGRESS_INTERVAL": "0.5", "OPENAI_API_KEY": API_KEY,
+    env = {**os.environ, "LONGVIL_PROGRESS_INTERVAL": interval, "OPENAI_API_KEY": API_KEY,
            "LONGVIL_CACHE_DIR": str(tmp_path / "cache")}  # fmt: skip
     with out.open("w") as o, err.open("w") as e:
         rc = subprocess.run(
@@ -94,6 +105,7 @@ def test_imitate_reports_progress_into_a_log(tmp_path: Path) -> None:
         rc, stdout, err = run_to_files(
             tmp_path, "imitate", str(VIDEO), "--objects", OBJECTS_ARG, "--out", str(out),
             "--backend", "openai", "--base-url", server.url, "--keyframes", KEYFRAMES_ARG,
+            interval="0.02",  # the six verification calls take a second or less
         )  # fmt: skip
     assert rc == 0, err
     assert "wrote" in stdout and "report.html" in stdout

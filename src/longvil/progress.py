@@ -4,8 +4,10 @@ Every long loop of the package (tracking hands and objects, plan reflection, ren
 benchmark run, executing a program on the arm) reports through :func:`progress_bar`.  On a
 terminal that is a tqdm bar.  When stderr is a file or a pipe (a CI log, ``make demo > log``)
 a bar's carriage returns turn into one unreadable line, so the same bar writes whole lines
-instead: one when it starts, one every ``LONGVIL_PROGRESS_INTERVAL`` seconds (default 10) while
-it runs — even when the loop is stuck in one long step — and one when it ends::
+instead: one every ``LONGVIL_PROGRESS_INTERVAL`` seconds (default 10) while it runs — even when
+the loop is stuck in one long step — and one when it ends.  A loop done within the first
+interval writes nothing (a quick command, or one failing on bad input at once, keeps its
+stderr to its one line)::
 
     longvil: tracking hands (skin): 412/1203 frame (34%), 0:21 elapsed, ~0:40 left
 
@@ -96,9 +98,11 @@ class LineProgress(tqdm):  # type: ignore[misc]
         kwargs["mininterval"] = interval
         kwargs["maxinterval"] = max(interval, float(kwargs.get("maxinterval", interval)))
         kwargs.pop("dynamic_ncols", None)
+        kwargs.setdefault("delay", interval)  # the first line after one interval, not at once
         self._heartbeat_stop = threading.Event()
         self._heartbeat: threading.Thread | None = None
         self._last_line_t = 0.0
+        self._shown = False  # whether any line was written (a quick loop writes none)
         super().__init__(*args, **kwargs)
         if not self.disable:
             self._heartbeat = threading.Thread(
@@ -142,6 +146,7 @@ class LineProgress(tqdm):  # type: ignore[misc]
         if msg == "":  # tqdm clearing a leave=False bar: a line log keeps its lines
             return False
         self._last_line_t = self._time()
+        self._shown = True
         try:
             self.fp.write((self.line() if msg is None else msg.strip()) + "\n")
             self.fp.flush()
@@ -153,7 +158,7 @@ class LineProgress(tqdm):  # type: ignore[misc]
         self._heartbeat_stop.set()
         if self.disable:
             return
-        if self.n != self.last_print_n:
+        if self._shown and self.n != self.last_print_n:
             with self._lock:
                 self.display()
         self.leave = False  # the last line is written; tqdm's close must not clear or repeat it
