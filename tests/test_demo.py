@@ -28,7 +28,7 @@ def demo(tmp_path: Path, out: Path, *extra: str) -> subprocess.CompletedProcess[
         capture_output=True,
         text=True,
         env=env,
-        timeout=900,
+        timeout=1800,  # about 16 minutes on 2 cores shared with other jobs; 18 s when reused
     )
 
 
