@@ -21,7 +21,6 @@ docs/calls.md tabulates it).
 from __future__ import annotations
 
 import logging
-import sys
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -40,6 +39,7 @@ from longvil.agent.frames import (
     open_frames,
     video_fingerprint,
 )
+from longvil.agent.keyframe_files import pack_files, unpack_files
 from longvil.agent.outputs import ImitationResult, write_outputs
 from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.pictures import KeptFrames, keyframe_sheet
@@ -82,6 +82,7 @@ from longvil.errors import ConfigError, LongvilError, ModelReplyError
 from longvil.io_utils import atomic_write_json
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
+from longvil.progress import progress_scope
 from longvil.vlm.base import VLM
 from longvil.vlm.cache import Cache
 
@@ -281,14 +282,17 @@ class Pipeline:
                 + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
             )
             hit = cache.get(KEYFRAME_NAMESPACE, key)
-            if isinstance(hit, dict):
+            if isinstance(hit, dict) and isinstance(hit.get("keyframes"), dict):
                 try:
-                    kf = Keyframes.model_validate(hit)
+                    cached = Keyframes.model_validate(hit["keyframes"])
                 except ValueError:
-                    pass
-                else:
+                    cached = None
+                # the extractor's files too, so a cached run writes what an uncached one does
+                if cached is not None and (
+                    out_dir is None or unpack_files(hit.get("files"), out_dir)
+                ):
                     self._keyframe_hit = True
-                    return kf
+                    return cached
         kf = self.extractor(
             video,
             True,
@@ -299,7 +303,10 @@ class Pipeline:
             self.progress,
         )
         if cache is not None:
-            cache.put(KEYFRAME_NAMESPACE, key, kf.model_dump(mode="json"))
+            files = pack_files(out_dir)
+            cache.put(
+                KEYFRAME_NAMESPACE, key, {"keyframes": kf.model_dump(mode="json"), "files": files}
+            )
         return kf
 
     # -- run ----------------------------------------------------------------------------------
@@ -320,15 +327,16 @@ class Pipeline:
         self._trace = trace
         started = time.monotonic()
         try:
-            return self._run(
-                Path(video),
-                check_objects(objects),
-                keyframes,
-                keyframes_final,
-                frames,
-                trace,
-                keyframe_dir,
-            )
+            with progress_scope(self.progress):  # the vision backend's object tracking too
+                return self._run(
+                    Path(video),
+                    check_objects(objects),
+                    keyframes,
+                    keyframes_final,
+                    frames,
+                    trace,
+                    keyframe_dir,
+                )
         except LongvilError as exc:
             trace.status, trace.error = "failed", str(exc)
             raise
@@ -599,19 +607,18 @@ class Pipeline:
             except ModelReplyError as exc:
                 return exc
 
-        from tqdm import tqdm
+        from longvil.progress import progress_bar
 
         with ThreadPoolExecutor(
             max_workers=max(1, min(cfg.concurrency, len(allowed) or 1))
         ) as pool:
             results = list(
-                tqdm(
+                progress_bar(
                     pool.map(run, allowed),
                     total=len(allowed),
                     desc="plan reflection",
                     unit="call",
-                    file=sys.stderr,
-                    disable=not self.progress,
+                    enabled=self.progress,
                     leave=False,
                 )
             )

@@ -20,7 +20,6 @@ import contextlib
 import logging
 import os
 import shutil
-import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -260,7 +259,7 @@ def _run_locked(
     progress: bool,
     config: dict[str, Any],
 ) -> RunSummary:
-    from tqdm import tqdm
+    from longvil.progress import progress_bar
 
     staging = pred_root / STAGING
     if staging.exists():
@@ -273,13 +272,12 @@ def _run_locked(
         raise output_error(pred_root / RUN_FILE, exc) from None
     summary = RunSummary(len(samples), skipped, 0, 0, 0, 0.0, 0.0)
     t0 = time.perf_counter()
-    bar = tqdm(
+    bar = progress_bar(
         total=len(samples),
         initial=skipped,
         desc="bench run",
         unit="video",
-        disable=not progress,
-        file=sys.stderr,
+        enabled=progress,
         dynamic_ncols=True,
     )
 
