@@ -10,9 +10,10 @@ import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from longvil import __version__
+from longvil import cli_types as num
 from longvil.errors import LongvilError
 
 if TYPE_CHECKING:
@@ -26,15 +27,11 @@ Handler = Callable[[argparse.Namespace], int]
 class _Parser(argparse.ArgumentParser):
     """argparse, but usage errors exit with code 2 and one line (argparse's own convention)."""
 
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
-def _levels(text: str) -> list[int]:
-    try:
-        levels = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"levels must look like 1,2,3, not {text!r}") from None
-    if not levels or any(lvl < 1 for lvl in levels):
-        raise argparse.ArgumentTypeError(f"levels must look like 1,2,3, not {text!r}")
-    return levels
+
+_levels = num.levels
 
 
 def _conditions(text: str) -> tuple[str, ...]:
@@ -209,31 +206,54 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         default="static",
         help="static checker only, or static checker then the model",
     )
-    p.add_argument("--temperature", type=float, default=0.0)
-    p.add_argument("--max-side", type=int, default=768, metavar="N", help="longest image side sent")
-    p.add_argument("--max-tokens", type=int, default=2048)
+    p.add_argument("--temperature", type=num.temperature, default=0.0)
     p.add_argument(
-        "--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)"
+        "--max-side",
+        type=num.int_in(64, 4096),
+        default=768,
+        metavar="N",
+        help="longest image side sent",
     )
-    p.add_argument("--timeout", type=float, default=120.0, metavar="S", help="per-call timeout")
+    p.add_argument("--max-tokens", type=num.int_in(1, 131072), default=2048)
     p.add_argument(
-        "--retries", type=int, default=4, metavar="N", help="retries after the first attempt"
+        "--max-calls",
+        type=num.int_in(1, 10000),
+        metavar="N",
+        help="model calls per video (default 2T+4, 5 batched)",
     )
-    p.add_argument("--backoff", type=float, default=0.5, metavar="S", help="first retry delay")
+    p.add_argument(
+        "--timeout", type=num.timeout_s, default=120.0, metavar="S", help="per-call timeout"
+    )
+    p.add_argument(
+        "--retries",
+        type=num.int_in(0, 20),
+        default=4,
+        metavar="N",
+        help="retries after the first attempt",
+    )
+    p.add_argument(
+        "--backoff", type=num.backoff_s, default=0.5, metavar="S", help="first retry delay"
+    )
     p.add_argument(
         "--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens"
     )
-    p.add_argument("--concurrency", type=int, default=4, metavar="N")
+    p.add_argument("--concurrency", type=num.int_in(1, 32), default=4, metavar="N")
     p.add_argument("--replay", type=Path, metavar="FILE", help="transcript for --backend replay")
     p.add_argument("--script", type=Path, metavar="FILE", help="replies for --backend scripted")
     p.add_argument(
-        "--keyframes", metavar="LIST|FILE", help="use these keyframes (0,43,75 or keyframes.json)"
+        "--keyframes",
+        type=num.keyframes_arg,
+        metavar="LIST|FILE",
+        help="use these keyframes (0,43,75 or keyframes.json)",
     )
     p.add_argument(
         "--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)"
     )
     p.add_argument(
-        "--delta-frames", type=int, metavar="N", help="keyframe-completion gap threshold"
+        "--delta-frames",
+        type=num.int_in(1, 1_000_000),
+        metavar="N",
+        help="keyframe-completion gap threshold",
     )
     p.add_argument(
         "--cache-dir",
@@ -444,8 +464,8 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
     )
     r.add_argument("--levels", type=_levels, default=None, metavar="1,2,3")
-    r.add_argument("--limit", type=_positive_int, metavar="N", help="the first N tasks only")
-    r.add_argument("--jobs", type=_positive_int, default=1, metavar="N", help="parallel processes")
+    r.add_argument("--limit", type=num.positive_int, metavar="N", help="the first N tasks only")
+    r.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="parallel processes")
     r.add_argument(
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
@@ -528,7 +548,7 @@ def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
         ),
     )
     p.add_argument("--out", type=Path, default=Path("demo_out"), metavar="DIR")
-    p.add_argument("--jobs", type=_positive_int, default=1, metavar="N")
+    p.add_argument("--jobs", type=num.jobs, default=1, metavar="N")
     p.set_defaults(handler=_run_demo)
 
 
@@ -558,14 +578,6 @@ def _run_demo(args: argparse.Namespace) -> int:
 # synth
 
 
-def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(t) for t in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"size must look like 640x360, not {text!r}") from None
-    return w, h
-
-
 def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "synth",
@@ -579,12 +591,14 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument(
         "--out", required=True, type=Path, metavar="ROOT", help="benchmark root to write"
     )
-    p.add_argument("--tasks", required=True, type=int, metavar="N", help="number of tasks")
-    p.add_argument("--seed", required=True, type=int, metavar="S", help="random seed")
+    p.add_argument(
+        "--tasks", required=True, type=num.int_in(1, 100_000), metavar="N", help="number of tasks"
+    )
+    p.add_argument("--seed", required=True, type=num.seed, metavar="S", help="random seed")
     p.add_argument("--levels", type=_levels, default=[1, 2, 3], metavar="1,2,3")
     p.add_argument(
         "--max-actions",
-        type=int,
+        type=num.int_in(1, 200),
         default=18,
         metavar="N",
         help="longest task (default 18; more stretches level 3 for long-horizon studies)",
@@ -594,10 +608,14 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--condition", type=_conditions, default=("clean", "complex"), metavar="clean|complex|all"
     )
     p.add_argument(
-        "--size", type=_size, default=(640, 360), metavar="WxH", help="frame size (640x360)"
+        "--size",
+        type=num.frame_size,
+        default=(640, 360),
+        metavar="WxH",
+        help="frame size (640x360)",
     )
-    p.add_argument("--fps", type=float, default=30.0, metavar="F", help="frame rate (30)")
-    p.add_argument("--jobs", type=int, default=1, metavar="N", help="render processes (1)")
+    p.add_argument("--fps", type=num.fps, default=30.0, metavar="F", help="frame rate (30)")
+    p.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="render processes (1)")
     p.set_defaults(handler=_run_synth)
 
 
@@ -635,28 +653,6 @@ def _run_synth(args: argparse.Namespace) -> int:
 # keyframes
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a positive whole number, not {text!r}"
-        ) from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive whole number, not {text!r}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}") from None
-    if not v > 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}")
-    return v
-
-
 def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "keyframes",
@@ -678,10 +674,13 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     delta = p.add_mutually_exclusive_group()
     delta.add_argument(
-        "--delta", type=_positive_float, metavar="SECONDS", help="completion gap Δ in seconds"
+        "--delta", type=num.delta_s, metavar="SECONDS", help="completion gap Δ in seconds"
     )
     delta.add_argument(
-        "--delta-frames", type=_positive_int, metavar="N", help="completion gap Δ in frames"
+        "--delta-frames",
+        type=num.int_in(1, 1_000_000),
+        metavar="N",
+        help="completion gap Δ in frames",
     )
     p.add_argument(
         "--no-completion", action="store_true", help="keyframes from the speed minima only"
@@ -700,19 +699,17 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument(
         "--max-side",
-        type=_positive_int,
+        type=num.int_in(16, 8192),
         metavar="N",
         help="downscale frames to this longest side before tracking",
     )
     p.add_argument(
         "--detect-every",
-        type=_positive_int,
+        type=num.int_in(1, 1000),
         metavar="K",
         help="MediaPipe: look for new hands every K frames (default 3; 1 = stock MediaPipe)",
     )
-    p.add_argument(
-        "--fps", type=_positive_float, help="frame rate of a folder of frames (default 30)"
-    )
+    p.add_argument("--fps", type=num.fps, help="frame rate of a folder of frames (default 30)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_run_keyframes)
 
@@ -792,9 +789,13 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON")
     p.add_argument("--no-render", action="store_true", help="render nothing (no video)")
     p.add_argument(
-        "--size", type=_size, default=(480, 270), metavar="WxH", help="video size (480x270)"
+        "--size",
+        type=num.frame_size,
+        default=(480, 270),
+        metavar="WxH",
+        help="video size (480x270)",
     )
-    p.add_argument("--fps", type=float, default=24.0, metavar="F", help="video frame rate (24)")
+    p.add_argument("--fps", type=num.fps, default=24.0, metavar="F", help="video frame rate (24)")
     p.set_defaults(handler=_run_execute)
 
 
