@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, NoReturn
 from longvil import __version__
 from longvil import cli_types as num
 from longvil.errors import LongvilError
+from longvil.extras import missing_extra, require
+from longvil.outpaths import check_output_dir, check_output_file, error_of, writing
 
 if TYPE_CHECKING:
     from longvil.config import PipelineConfig
@@ -83,6 +85,9 @@ def _run_eval(args: argparse.Namespace) -> int:
     names: list[str] = args.name or []
     if len(names) > len(args.pred):
         raise LongvilError("more --name than --pred options")
+    for option, path in (("--json", args.json), ("--markdown", args.markdown)):
+        if path is not None:
+            check_output_file(path, option)
     samples = load_benchmark(args.data, conditions=args.condition, levels=args.levels)
     evals = [
         evaluate(samples, pred, args.mode, names[i] if i < len(names) else None)
@@ -99,10 +104,12 @@ def _run_eval(args: argparse.Namespace) -> int:
             payload = evals[0].to_json()
         else:
             payload = {"mode": args.mode, "runs": [e.to_json() for e in evals]}
-        atomic_write_json(args.json, payload)
+        with writing(args.json):
+            atomic_write_json(args.json, payload)
         print(f"wrote {args.json}")
     if args.markdown:
-        atomic_write_text(args.markdown, markdown_table(rows, digits))
+        with writing(args.markdown):
+            atomic_write_text(args.markdown, markdown_table(rows, digits))
         print(f"wrote {args.markdown}")
     return 0
 
@@ -141,10 +148,13 @@ def _run_report(args: argparse.Namespace) -> int:
     names: list[str] = args.name or []
     if len(names) > len(args.pred):
         raise LongvilError("more --name than PRED folders")
+    check_output_file(args.out, "--out")
+    require("longvil report", "matplotlib")
     defaults = default_run_names(args.pred)
     preds = [(names[i] if i < len(names) else defaults[i], p) for i, p in enumerate(args.pred)]
     samples = load_benchmark(args.data, conditions=args.condition)
-    methods = write_benchmark_report(samples, preds, args.data, args.out)
+    with writing(args.out):
+        methods = write_benchmark_report(samples, preds, args.data, args.out)
     print(text_table([(m.name, m.strict.summary) for m in methods]), end="")
     print(f"wrote {args.out}")
     return 0
@@ -363,6 +373,8 @@ def _run_imitate(args: argparse.Namespace) -> int:
     from longvil.agent.pipeline import Pipeline, imitate, read_object_list
 
     _check_imitate_execute(args)
+    check_output_dir(args.out)
+    require("longvil imitate", "cv2", "matplotlib")
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
     if args.method != "longvil":
@@ -556,6 +568,8 @@ def _run_demo(args: argparse.Namespace) -> int:
     from longvil.bench.report import text_table
     from longvil.demo import run_demo
 
+    check_output_dir(args.out)
+    require("longvil demo", "cv2", "matplotlib", "pybullet", "imageio_ffmpeg")
     res = run_demo(args.out, progress=sys.stderr.isatty(), jobs=args.jobs)
     m = res.methods[0]
     print(f"longvil demo: {len(res.samples)} sample(s) in {res.data}")
@@ -623,6 +637,7 @@ def _run_synth(args: argparse.Namespace) -> int:
     from longvil.bench.synth.generate import SynthOptions, generate
     from longvil.bench.synth.stats import distribution_table
 
+    check_output_dir(args.out)
     options = SynthOptions(
         out=args.out,
         tasks=args.tasks,
@@ -728,6 +743,7 @@ def _run_keyframes(args: argparse.Namespace) -> int:
             f"longvil keyframes needs {missing}: pip install 'longvil[video]'"
         ) from None
 
+    check_output_dir(args.out)
     params = KeyframeParams(
         completion="none" if args.no_completion else args.completion,
         delta_s=args.delta,
@@ -844,12 +860,17 @@ def _execute_to(
         if progress is not None:
             bar.close()
     if json_path is not None:
-        atomic_write_json(json_path, result.to_json())
+        with writing(json_path):
+            atomic_write_json(json_path, result.to_json())
     return result
 
 
 def _run_execute(args: argparse.Namespace) -> int:
     video = None if args.no_render else args.video
+    for option, path in (("--video", video), ("--json", args.json)):
+        if path is not None:
+            check_output_file(path, option)
+    require("longvil execute", "pybullet", *(("imageio_ffmpeg",) if video is not None else ()))
     result = _execute_to(args.task, args.program, video, args.json, args.size, args.fps)
     _print_execution(result)
     if video is not None:
@@ -974,8 +995,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("longvil: interrupted", file=sys.stderr)
         return 130
+    except ImportError as exc:  # an optional package missing where no check caught it earlier
+        err = missing_extra(exc, f"longvil {args.command}")
+        if err is None:
+            raise
+        print(f"longvil: error: {err}", file=sys.stderr)
+        return err.exit_code
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # a write that failed mid-run (disk full, ...): one line, exit 1/2
+        out = error_of(exc, str(exc.filename) if exc.filename else "an output file")
+        print(f"longvil: error: {out}", file=sys.stderr)
+        return out.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover

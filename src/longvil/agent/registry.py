@@ -51,6 +51,7 @@ class Registry:
         self._factories: dict[str, dict[str, RoleFactory]] = {}
         self._lock = threading.Lock()
         self._loaded: set[str] = set()
+        self._import_errors: dict[str, ImportError] = {}
 
     def register(self, backend: str, role: str, factory: RoleFactory) -> None:
         if role not in ROLES:
@@ -72,6 +73,7 @@ class Registry:
                 importlib.import_module(module)
             except ImportError as exc:
                 log.debug("backend %s: cannot import %s: %s", backend, module, exc)
+                self._import_errors[backend] = exc
         if backend in self._factories:
             return
         try:
@@ -115,6 +117,12 @@ class Registry:
     def create(self, backend: str, role: str, ctx: BackendContext) -> Any:
         self._load(backend)
         if backend not in self._factories:
+            if backend in self._import_errors:  # a built-in backend whose extra is missing
+                from longvil.extras import missing_extra
+
+                err = missing_extra(self._import_errors[backend], f"the {backend} backend")
+                if err is not None:
+                    raise err
             valid = ", ".join(self.providers(role))
             raise ConfigError(f"unknown backend {backend!r} (valid for {role}: {valid})")
         factory = self._factories[backend].get(role)
