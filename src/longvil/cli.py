@@ -6,6 +6,7 @@ Exit codes: 0 success, 2 bad input (one clear line on stderr, no traceback), 1 i
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 from collections.abc import Callable, Sequence
@@ -165,10 +166,15 @@ def _run_report(args: argparse.Namespace) -> int:
 
 
 def _objects(text: str) -> list[str]:
+    from longvil.domain import check_object_names
+
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
         raise argparse.ArgumentTypeError("--objects takes a comma-separated list of names")
-    return names
+    try:
+        return check_object_names(names)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _price(text: str) -> tuple[float, float]:
@@ -820,15 +826,17 @@ def _print_execution(result: object) -> None:
 
     assert isinstance(result, Execution)
     n_done = sum(s.ok for s in result.steps)
+    matches = "null" if result.matches_symbolic is None else str(result.matches_symbolic).lower()
     print(
-        f"{result.task}: ok={str(result.ok).lower()} "
-        f"matches_symbolic={str(result.matches_symbolic).lower()} "
+        f"{result.task}: ok={str(result.ok).lower()} matches_symbolic={matches} "
         f"({n_done}/{result.planned_actions} actions, {result.sim_seconds:.1f} s simulated, "
         f"{result.wall_seconds:.1f} s wall)"
     )
     for e in result.errors:
         where = f"line {e.line}: " if e.line is not None else ""
         print(f"  error ({e.kind}): {where}{e.message}")
+    if result.reason is not None:
+        print(f"  not compared with the strict world: {result.reason}")
     for d in result.differences:
         print(f"  differs from the strict world: {d}")
 
@@ -837,11 +845,10 @@ def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
     size: tuple[int, int], fps: float,
 ) -> object:  # fmt: skip
-    from longvil.bench.dataset import load_task
-    from longvil.io_utils import atomic_write_json
-    from longvil.sim.execute import execute_program, read_program
+    from longvil.io_utils import atomic_write_text
+    from longvil.sim.execute import execute_program, load_execution_task, read_program
 
-    task = load_task(task_path)
+    task = load_execution_task(task_path)
     text = read_program(program)
     progress = None
     if sys.stderr.isatty():
@@ -860,8 +867,9 @@ def _execute_to(
         if progress is not None:
             bar.close()
     if json_path is not None:
+        text = json.dumps(result.to_json(), indent=2, ensure_ascii=False, allow_nan=False)
         with writing(json_path):
-            atomic_write_json(json_path, result.to_json())
+            atomic_write_text(json_path, text + "\n")
     return result
 
 
@@ -912,15 +920,9 @@ def _check_imitate_execute(args: argparse.Namespace) -> None:
             "--execute needs --task SAMPLE.json: the simulated scene is built from the sample's "
             "positions (the pipeline itself still sees only its object_list)"
         )
-    from longvil.bench.dataset import load_task
+    from longvil.sim.execute import load_execution_task
 
-    task = load_task(args.task)
-    missing = [o for o in task.object_list if o not in task.positions]
-    if missing:
-        raise ConfigError(
-            f"--execute: {args.task} has no position for {', '.join(missing)}; the simulated "
-            "scene is built from the sample's positions"
-        )
+    load_execution_task(args.task)  # positions for every object, a scene that can exist
 
 
 #: the run report's execution video: small, so that ``--execute`` costs seconds, not minutes

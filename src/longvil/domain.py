@@ -225,6 +225,38 @@ def variable_stem(name: str) -> str:
     return stem
 
 
+#: The longest object name accepted, and the most objects in one scene. LongVILBench scenes hold
+#: under a dozen objects; the bounds keep every per-object cost of a run small.
+MAX_NAME_LENGTH = 100
+MAX_OBJECTS = 200
+
+
+def object_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name an object, or ``None``: empty, too long, or holding a character
+    that is not printable (a newline, a tab, an escape, a line or paragraph separator, ...) —
+    such a name could start a new line in a file that quotes it."""
+    if not name.strip():
+        return "an object name is empty"
+    if len(name) > MAX_NAME_LENGTH:
+        return f"object name {name[:20]!r}... is longer than {MAX_NAME_LENGTH} characters"
+    bad = next((c for c in name if not c.isprintable()), None)
+    if bad is not None:
+        return f"object name {name!r} holds the control character {bad!r}"
+    return None
+
+
+def check_object_names(names: Sequence[str]) -> list[str]:
+    """``names`` as a list if every one can name an object and there are at most
+    :data:`MAX_OBJECTS`; else :class:`ValueError` with the first problem."""
+    if len(names) > MAX_OBJECTS:
+        raise ValueError(f"{len(names)} objects; a scene holds at most {MAX_OBJECTS}")
+    for name in names:
+        problem = object_name_problem(name)
+        if problem is not None:
+            raise ValueError(problem)
+    return list(names)
+
+
 _ARTICLES = {"the", "a", "an", "this", "that"}
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from longvil.agent.records import PlanDocument, Trace
 from longvil.io_utils import atomic_write_bytes, atomic_write_json, atomic_write_text
+from longvil.program.dsl import comment, parse_prefix
 
 
 @dataclass
@@ -22,14 +23,24 @@ class ImitationResult:
     keyframes_png: Callable[[], bytes] | None = None  # rendered when the outputs are written
 
     def program_text(self) -> str:
+        """``program.py``: the code blocks, each under a comment naming its step.  Everything a
+        comment quotes (video path, object names, step descriptions) is escaped, and a block that
+        is not a program of the robot language is written commented out, so the file holds no
+        statement outside the language."""
         lines = [
-            "# longvil imitate — robot program (parsed, never executed, by longvil's tools)",
-            f"# video: {self.plan.video}",
-            f"# objects: {', '.join(self.plan.objects)}",
+            comment("longvil imitate — robot program (parsed, never executed, by longvil's tools)"),
+            comment(f"video: {self.plan.video}"),
+            comment(f"objects: {', '.join(self.plan.objects)}"),
         ]
         for i, (step, block) in enumerate(zip(self.plan.final, self.blocks, strict=False), start=1):
-            lines.append(f"# step {i}: {step.description}")
-            lines.extend(block.split("\n") if block else ["# (no code for this step)"])
+            lines.append(comment(f"step {i}: {step.description}"))
+            if not block:
+                lines.append(comment("(no code for this step)"))
+            elif parse_prefix(block)[1] is not None:
+                lines.append(comment("(not valid in the robot language, kept as a comment:)"))
+                lines.extend(comment(line) for line in block.split("\n"))
+            else:
+                lines.extend(block.split("\n"))
         return "\n".join(lines) + "\n"
 
 

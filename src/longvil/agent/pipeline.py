@@ -826,19 +826,23 @@ def _apply_correction(
 def read_object_list(task_path: str | Path) -> list[str]:
     """Only ``object_list`` from a LongVILBench sample: nothing else of the file (its actions,
     positions, code — the ground truth) is returned, so nothing else can reach the pipeline."""
-    import json
+    from longvil.domain import check_object_names
+    from longvil.jsonio import JsonInputError, read_json
 
     path = Path(task_path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = read_json(path)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except ValueError:
-        raise ConfigError(f"{path}: not valid JSON") from None
+    except JsonInputError as exc:
+        raise ConfigError(f"{path}: {exc.reason}") from None
     objects = data.get("object_list") if isinstance(data, dict) else None
     if not isinstance(objects, list) or not all(isinstance(o, str) for o in objects) or not objects:
         raise ConfigError(f"{path}: field 'object_list' must be a non-empty list of names")
-    return [str(o) for o in objects]
+    try:
+        return check_object_names([str(o) for o in objects])
+    except ValueError as exc:
+        raise ConfigError(f"{path}: field 'object_list': {exc}") from None
 
 
 class ImitateSample:

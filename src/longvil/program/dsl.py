@@ -223,6 +223,20 @@ def join_blocks(blocks: Sequence[str]) -> str:
 # Rendering
 
 
+def escape_comment(text: str) -> str:
+    """``text`` fit for one comment line: every character that is not printable (newlines,
+    carriage returns, form feeds, line separators, escapes, ...) written as its Python escape,
+    so nothing quoted in a comment can end the comment and start a statement."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def comment(text: str) -> str:
+    """One comment line, ``# text``, with :func:`escape_comment` applied."""
+    return f"# {escape_comment(text)}"
+
+
 def string_literal(value: str) -> str:
     """A Python string literal, single-quoted as the published programs are."""
     if value.isprintable() and "'" not in value and "\\" not in value:

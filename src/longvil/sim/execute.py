@@ -17,28 +17,47 @@ final state back from poses and contacts.  ``matches_symbolic`` says whether it 
 world's prediction for the program (same support for every object, table positions within
 :data:`~longvil.world.strict.POSITION_TOLERANCE` — the benchmark's own final-state tolerance, half
 the relation distance, while the arm's placements land within millimetres — and the drawer in the
-same state).  ``ok`` says whether the program ran to its end without an error.
+same state; when both end holding the same object, the rest is compared).  ``ok`` says whether
+the program ran to its end without an error.  A program that never ran — empty, or invalid
+before its first action — is ``ok=false`` with ``matches_symbolic`` ``None`` and the reason:
+there is nothing to compare.
+
+:func:`load_execution_task` reads the task strictly (:mod:`longvil.jsonio`: no NaN or infinite
+position) and refuses an impossible scene — two objects whose footprints overlap on the table,
+which the physics would scatter before the first action.
 """
 
 from __future__ import annotations
 
-import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from longvil.bench.dataset import TaskSample
-from longvil.domain import Action, Op, Relation
-from longvil.errors import DatasetError, PreconditionError, ProgramError, SimulationError
+from longvil.bench.dataset import TaskSample, validate_task
+from longvil.domain import Action, Op, Relation, check_object_names
+from longvil.errors import (
+    DatasetError,
+    LongvilError,
+    PreconditionError,
+    ProgramError,
+    SimulationError,
+)
 from longvil.program.compile import LocatedAction, interpret_prefix
 from longvil.program.dsl import Call, GetPos, MoveTo, join_blocks, parse_prefix
 from longvil.sim._pybullet import pb
 from longvil.sim.readback import PhysicalState, read_state
 from longvil.sim.robot import Robot, RobotFailure, Touch
 from longvil.sim.scene import build_scene
-from longvil.world.strict import POSITION_TOLERANCE, StrictWorld, WorldState, state_differences
+from longvil.world.strict import (
+    POSITION_TOLERANCE,
+    StrictWorld,
+    Support,
+    WorldState,
+    state_differences,
+)
 
 #: steps to let the scene come to rest before reading it back
 SETTLE_STEPS = 240
@@ -87,11 +106,23 @@ class StepRecord:
         }
 
 
+def _finite(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by ``None`` (JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
 @dataclass
 class Execution:
     task: str
     ok: bool
-    matches_symbolic: bool
+    #: ``None`` when the program never ran (``reason`` says why): nothing to compare
+    matches_symbolic: bool | None
     physical: PhysicalState
     symbolic: WorldState
     differences: list[str]
@@ -103,12 +134,19 @@ class Execution:
     sim_seconds: float = 0.0
     wall_seconds: float = 0.0
     video: str | None = None
+    #: why ``matches_symbolic`` is ``None``
+    reason: str | None = None
 
     def to_json(self) -> dict[str, Any]:
+        """The result as JSON values (finite numbers only: a non-finite one is ``null``)."""
+        return _finite(self._json())
+
+    def _json(self) -> dict[str, Any]:
         return {
             "task": self.task,
             "ok": self.ok,
             "matches_symbolic": self.matches_symbolic,
+            "reason": self.reason,
             "errors": [e.to_json() for e in self.errors],
             "differences": self.differences,
             "physical": self.physical.to_json(),
@@ -148,6 +186,100 @@ def _check_positions(task: TaskSample) -> None:
     missing = [o for o in task.object_list if o not in task.positions]
     if missing:
         raise DatasetError(task.id, f"no position for {', '.join(missing)}", "positions")
+
+
+#: Footprints may touch and overlap this much (m, along both axes) — published positions are
+#: rounded to the centimetre; more is two objects in one place.
+OVERLAP_TOLERANCE = 0.01
+
+
+def scene_problem(task: TaskSample) -> str | None:
+    """Why the task's scene cannot be built, or ``None``: two objects whose footprints on the
+    table overlap by more than :data:`OVERLAP_TOLERANCE` along both axes stand in one place.
+
+    Objects are sorted along x, so each is compared only with those whose footprints reach it
+    along x: near-linear for a spread-out scene.
+    """
+    from longvil.sim.catalog import spec_of
+
+    boxes: list[tuple[float, float, float, float, str]] = []
+    for name, p in task.positions.items():
+        try:
+            hx, hy = spec_of(name).footprint
+        except LongvilError:  # an object without a model: build_scene names it
+            continue
+        boxes.append((p.x - hx, p.x + hx, p.y - hy, p.y + hy, name))
+    boxes.sort()
+    for i, (ax0, ax1, ay0, ay1, a) in enumerate(boxes):
+        for bx0, bx1, by0, by1, b in boxes[i + 1 :]:
+            if bx0 > ax1 - OVERLAP_TOLERANCE:
+                break
+            over_x = min(ax1, bx1) - max(ax0, bx0)
+            over_y = min(ay1, by1) - max(ay0, by0)
+            if over_x > OVERLAP_TOLERANCE and over_y > OVERLAP_TOLERANCE:
+                pa, pb_ = task.positions[a], task.positions[b]
+                return (
+                    f"the scene is impossible: {a!r} at ({pa.x:g}, {pa.y:g}) and {b!r} at "
+                    f"({pb_.x:g}, {pb_.y:g}) overlap by {100 * over_x:.1f} x {100 * over_y:.1f} cm"
+                )
+    return None
+
+
+def load_execution_task(path: str | Path) -> TaskSample:
+    """A task file for :func:`execute_program`, read strictly: valid JSON with finite numbers
+    only, object names without control characters, a position for every object, and a scene
+    that can exist (:func:`scene_problem`).  Raises :class:`DatasetError` naming the file."""
+    from longvil.jsonio import JsonInputError, read_json
+
+    path = Path(path)
+    try:
+        data = read_json(path)
+    except FileNotFoundError:
+        raise DatasetError(path, "no such file") from None
+    except OSError as exc:
+        raise DatasetError(path, f"cannot read: {exc.strerror or exc}") from None
+    except JsonInputError as exc:
+        raise DatasetError(path, exc.reason) from None
+    if not isinstance(data, dict):
+        raise DatasetError(path, f"expected a JSON object, found {type(data).__name__}")
+    task = validate_task(data, path)
+    try:
+        check_object_names(task.object_list)
+    except ValueError as exc:
+        raise DatasetError(path, str(exc), "object_list") from None
+    missing = [o for o in task.object_list if o not in task.positions]
+    if missing:
+        raise DatasetError(path, f"no position for {', '.join(missing)}", "positions")
+    problem = scene_problem(task)
+    if problem is not None:
+        raise DatasetError(path, problem, "positions")
+    return task
+
+
+def execution_differences(physical: WorldState, symbolic: WorldState) -> list[str]:
+    """How the physical end state differs from the strict world's prediction.
+
+    Unlike the benchmark's final-state criterion (where holding anything at the end fails),
+    ending with an object in the hand is a state like any other: it matches when both hold
+    the same object and everything else matches.
+    """
+    diffs: list[str] = []
+    if physical.held != symbolic.held:
+        diffs.append(
+            f"the arm holds {physical.held or 'nothing'}, "
+            f"the strict world {symbolic.held or 'nothing'}"
+        )
+    held = {physical.held, symbolic.held} - {None}
+    supports_p: dict[str, Support] = dict(physical.supports)
+    supports_s: dict[str, Support] = dict(symbolic.supports)
+    for name in held:
+        supports_p.pop(str(name), None)
+        supports_s.pop(str(name), None)
+    diffs += state_differences(
+        WorldState(supports_p, None, physical.drawers),
+        WorldState(supports_s, None, symbolic.drawers),
+    )
+    return diffs
 
 
 def _settle(robot: Robot) -> None:
@@ -331,7 +463,7 @@ def execute_program(
             recorder.still(robot, 1.0)
         held = robot.held.obj if robot.held is not None else None
         physical = read_state(scene, held, robot.body)
-        differences = state_differences(physical.world_state(), symbolic)
+        differences = execution_differences(physical.world_state(), symbolic)
         differences += [n for n in physical.notes() if "ajar" in n]
         warnings = robot.warnings + [n for n in physical.notes() if "ajar" not in n]
         sim_seconds = robot.motion.seconds
@@ -340,10 +472,19 @@ def execute_program(
         if recorder is not None:
             recorder.close()
         pb.disconnect(client)
+    reason = None
+    if not located:  # nothing ran: there is nothing to compare
+        if program_error is not None:
+            where = f"line {program_error.line}: " if program_error.line is not None else ""
+            reason = f"the program never ran ({where}{program_error.reason})"
+        else:
+            reason = "the program is empty: no action to run"
+            errors.append(Issue("empty", reason, None, None, None))
     return Execution(
         task.id,
         ok=not errors,
-        matches_symbolic=not differences,
+        matches_symbolic=None if reason is not None else not differences,
+        reason=reason,
         physical=physical,
         symbolic=symbolic,
         differences=differences,
@@ -378,10 +519,12 @@ def read_program(path: str | Path) -> str:
         raise DatasetError(path, f"cannot read ({exc.strerror or exc})") from None
     if path.suffix.lower() != ".json":
         return text
+    from longvil.jsonio import JsonInputError, parse_json
+
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DatasetError(path, f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        data = parse_json(text)
+    except JsonInputError as exc:
+        raise DatasetError(path, exc.reason) from None
     try:
         return join_blocks(prediction_blocks(data))
     except PredictionUnreadable as exc:
