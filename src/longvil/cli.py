@@ -383,6 +383,8 @@ def _run_imitate(args: argparse.Namespace) -> int:
     require("longvil imitate", "cv2", "matplotlib")
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
+    if "openai" in {config.backend, *config.roles.values()}:
+        require("longvil imitate", "openai", "httpx")
     if args.method != "longvil":
         if args.keyframes:
             raise LongvilError(f"--keyframes is for LongVIL; {args.method} selects its own frames")
@@ -575,7 +577,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     from longvil.demo import run_demo
 
     check_output_dir(args.out)
-    require("longvil demo", "cv2", "matplotlib", "pybullet", "imageio_ffmpeg")
+    require("longvil demo", "cv2", "matplotlib", "longvil.sim._pybullet", "imageio_ffmpeg")
     res = run_demo(args.out, progress=sys.stderr.isatty(), jobs=args.jobs)
     m = res.methods[0]
     print(f"longvil demo: {len(res.samples)} sample(s) in {res.data}")
@@ -878,7 +880,11 @@ def _run_execute(args: argparse.Namespace) -> int:
     for option, path in (("--video", video), ("--json", args.json)):
         if path is not None:
             check_output_file(path, option)
-    require("longvil execute", "pybullet", *(("imageio_ffmpeg",) if video is not None else ()))
+    require(
+        "longvil execute",
+        "longvil.sim._pybullet",
+        *(("imageio_ffmpeg",) if video is not None else ()),
+    )
     result = _execute_to(args.task, args.program, video, args.json, args.size, args.fps)
     _print_execution(result)
     if video is not None:

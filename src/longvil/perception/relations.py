@@ -35,11 +35,82 @@ TOP_MAX_DISTANCE = 0.075
 TOP_NEAR = 0.068
 
 
+SupportOf = tuple[str, str | None]
+
+
+class Supports(dict[str, SupportOf]):
+    """``object → support`` that also counts, for each object, how many stand on it, kept up to
+    date by every way a dict can change — so :meth:`World.has_on_top` is one lookup instead of a
+    scan of every object (the scan made judging a placement quadratic in the objects)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__()
+        self._on: dict[str, int] = {}
+        self.update(*args, **kwargs)
+
+    def _count(self, support: SupportOf | None, delta: int) -> None:
+        if support is not None and support[0] == "on" and support[1] is not None:
+            ref = support[1]
+            n = self._on.get(ref, 0) + delta
+            if n:
+                self._on[ref] = n
+            else:
+                self._on.pop(ref, None)
+
+    def __setitem__(self, key: str, value: SupportOf) -> None:
+        self._count(self.get(key), -1)
+        super().__setitem__(key, value)
+        self._count(value, +1)
+
+    def __delitem__(self, key: str) -> None:
+        self._count(self.get(key), -1)
+        super().__delitem__(key)
+
+    def update(self, *args: Any, **kwargs: Any) -> None:
+        for k, v in dict(*args, **kwargs).items():
+            self[k] = v
+
+    def setdefault(self, key: str, default: SupportOf = ("table", None)) -> SupportOf:
+        if key not in self:
+            self[key] = default
+        return self[key]
+
+    def pop(self, key: str, *default: Any) -> Any:
+        if key in self:
+            value = self[key]
+            del self[key]
+            return value
+        if default:
+            return default[0]
+        raise KeyError(key)
+
+    def popitem(self) -> tuple[str, SupportOf]:
+        key, value = super().popitem()
+        self._count(value, -1)
+        return key, value
+
+    def clear(self) -> None:
+        super().clear()
+        self._on.clear()
+
+    def __ior__(self, other: Any) -> Supports:  # type: ignore[override,misc]
+        self.update(other)
+        return self
+
+    def on_count(self, name: str) -> int:
+        """How many objects stand on ``name``."""
+        return self._on.get(name, 0)
+
+
 @dataclass
 class World:
     """What the judgements so far say: supports (``table`` / ``on`` X / ``in`` X)."""
 
-    supports: dict[str, tuple[str, str | None]]
+    supports: dict[str, SupportOf]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.supports, Supports):
+            self.supports = Supports(self.supports)
 
     @staticmethod
     def start(objects: list[str]) -> World:
@@ -54,7 +125,10 @@ class World:
             self.supports[obj] = ("table", None)
 
     def has_on_top(self, name: str) -> bool:
-        return any(s == ("on", name) for s in self.supports.values())
+        supports = self.supports
+        if not isinstance(supports, Supports):  # replaced by a plain dict after construction
+            supports = self.supports = Supports(supports)
+        return supports.on_count(name) > 0
 
     def alone_on_table(self, name: str) -> bool:
         return self.supports.get(name, ("table", None))[0] == "table" and not self.has_on_top(name)
