@@ -242,11 +242,13 @@ def load_execution_task(path: str | Path) -> TaskSample:
         raise DatasetError(path, exc.reason) from None
     if not isinstance(data, dict):
         raise DatasetError(path, f"expected a JSON object, found {type(data).__name__}")
+    names = data.get("object_list")
+    if isinstance(names, list) and all(isinstance(n, str) for n in names):
+        try:  # first: a name with a newline is the problem, not its missing position
+            check_object_names(names)
+        except ValueError as exc:
+            raise DatasetError(path, str(exc), "object_list") from None
     task = validate_task(data, path)
-    try:
-        check_object_names(task.object_list)
-    except ValueError as exc:
-        raise DatasetError(path, str(exc), "object_list") from None
     missing = [o for o in task.object_list if o not in task.positions]
     if missing:
         raise DatasetError(path, f"no position for {', '.join(missing)}", "positions")
