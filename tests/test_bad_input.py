@@ -9,6 +9,7 @@ as on a core install without the extra.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -229,3 +230,62 @@ def test_bad_input_exits_cleanly_and_writes_nothing(tmp_path: Path, name: str) -
     assert_one_clear_line(proc, row.code, row.words)
     after = {k: v for k, v in snapshot(tmp_path).items() if not k.startswith(".cache")}
     assert after == before, "the command wrote or changed files"
+
+
+# --- a disk that fills up mid-run (issue J 11): one line, exit 1, what was there is kept ---
+
+
+def _file_size_limit(limit: int) -> Callable[[], None]:
+    """In the child: writes beyond ``limit`` bytes fail with EFBIG, as on a full disk."""
+
+    def apply() -> None:
+        import resource
+        import signal
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+def _eval_into(tmp: Path, folder: Path, preexec: Callable[[], None] | None = None) -> tuple[
+    subprocess.CompletedProcess[str], Path
+]:  # fmt: skip
+    _inputs(tmp)
+    target = folder / "scores.json"
+    target.write_text('{"earlier": "run"}\n', encoding="utf-8")
+    proc = run_cli(
+        [*EVAL, "--json", str(target), "--markdown", str(folder / "t.md")], tmp, "", preexec
+    )
+    return proc, target
+
+
+@pytest.mark.skipif(not SAMPLE_JSON.is_file(), reason="the real sample is absent")
+def test_a_write_failing_mid_run_is_one_line_and_keeps_what_was_there(tmp_path: Path) -> None:
+    proc, target = _eval_into(tmp_path, tmp_path, _file_size_limit(600))
+    assert_one_clear_line(proc, 1, f"cannot write {target}: File too large")
+    assert "EMA" in proc.stdout  # the scores were computed and printed before the write
+    assert target.read_text(encoding="utf-8") == '{"earlier": "run"}\n'  # not truncated
+    assert not [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+@pytest.mark.skipif(
+    not SAMPLE_JSON.is_file() or os.geteuid() != 0, reason="needs root to mount a tmpfs"
+)
+def test_a_full_disk_is_one_line_exit_1(tmp_path: Path) -> None:
+    full = tmp_path / "full"
+    full.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(full)]).returncode:
+        pytest.skip("mounting a tmpfs is not allowed here")
+    try:
+        target = full / "scores.json"
+        target.write_text('{"earlier": "run"}\n', encoding="utf-8")
+        with (full / "ballast").open("wb") as f, contextlib.suppress(OSError):
+            f.write(b"x" * 65536)  # the rest of the disk
+        _inputs(tmp_path)
+        proc = run_cli([*EVAL, "--json", str(target)], tmp_path)
+        assert_one_clear_line(proc, 1, "No space left on device")
+        assert target.read_text(encoding="utf-8") == '{"earlier": "run"}\n'
+        assert not [p.name for p in full.iterdir() if p.name.endswith(".tmp")]
+    finally:
+        subprocess.run(["umount", str(full)])

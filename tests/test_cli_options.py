@@ -84,6 +84,8 @@ def test_each_numeric_option_has_bounds(
         ["keyframes", "v.mp4", "--out", "o", "--delta=-1"],
         ["eval", "--data", "d", "--pred", "p", "--levels", "0,4"],
         ["imitate", "v.mp4", "--objects", "a", "--out", "o", "--keyframes=-5,3"],
+        ["imitate", "v.mp4", "--objects", "a", "--out", "o", "--price", "nan,10"],
+        ["imitate", "v.mp4", "--objects", "a", "--out", "o", "--price=-1,10"],
     ],
 )
 def test_a_bad_value_is_one_line_exit_2(

@@ -178,13 +178,13 @@ def _objects(text: str) -> list[str]:
 
 
 def _price(text: str) -> tuple[float, float]:
-    from longvil.vlm.openai_compat import Price
-
-    try:
-        p = Price.parse(text)
-    except LongvilError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return (p.input_per_mtok, p.output_per_mtok)
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(
+            f"price must look like IN,OUT (USD per million tokens), not {text[:40]!r}"
+        )
+    usd = num.float_in(0.0, 10_000.0)
+    return usd(parts[0]), usd(parts[1])
 
 
 def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
