@@ -280,8 +280,8 @@ def test_a_full_disk_is_one_line_exit_1(tmp_path: Path) -> None:
     try:
         target = full / "scores.json"
         target.write_text('{"earlier": "run"}\n', encoding="utf-8")
-        with (full / "ballast").open("wb") as f, contextlib.suppress(OSError):
-            f.write(b"x" * 65536)  # the rest of the disk
+        with contextlib.suppress(OSError):
+            (full / "ballast").write_bytes(b"x" * 65536)  # the rest of the disk
         _inputs(tmp_path)
         proc = run_cli([*EVAL, "--json", str(target)], tmp_path)
         assert_one_clear_line(proc, 1, "No space left on device")

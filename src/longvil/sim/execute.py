@@ -139,7 +139,8 @@ class Execution:
 
     def to_json(self) -> dict[str, Any]:
         """The result as JSON values (finite numbers only: a non-finite one is ``null``)."""
-        return _finite(self._json())
+        out: dict[str, Any] = _finite(self._json())
+        return out
 
     def _json(self) -> dict[str, Any]:
         return {
