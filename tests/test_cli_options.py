@@ -91,9 +91,7 @@ def test_each_numeric_option_has_bounds(
 def test_a_bad_value_is_one_line_exit_2(
     argv: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1, err
     assert err.startswith("longvil") and "error: argument" in err

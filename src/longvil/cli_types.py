@@ -121,6 +121,10 @@ def levels(text: str) -> list[int]:
     """``--levels``: a comma-separated list of the benchmark's levels 1, 2, 3."""
     parts = [t for t in text.split(",") if t.strip()]
     values = [_int(t) for t in parts]
-    if not values or any(v is None or not 1 <= v <= 3 for v in values):
+    if not values or any(v is None for v in values):
         raise argparse.ArgumentTypeError(f"levels must look like 1,2,3, not {_show(text)}")
-    return [v for v in values if v is not None]
+    out = [v for v in values if v is not None]
+    unknown = [v for v in out if not 1 <= v <= 3]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown level {unknown[0]} (levels are 1, 2, 3)")
+    return out

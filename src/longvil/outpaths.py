@@ -70,7 +70,9 @@ def _check_dir(path: Path, label: str) -> None:
         raise OutputError(f"{label}: {path} exists and is not a folder")
     base = _existing_ancestor(path)
     if not base.is_dir():
-        raise OutputError(f"{label}: {base} is a file, not a folder")
+        raise OutputError(
+            f"{label}: cannot create the output folder ({base} is a file, not a folder)"
+        )
     _probe(base, label)
 
 

@@ -209,26 +209,10 @@ def test_one_frame_video(one_frame_video: Path, tmp_path: Path) -> None:
 
 
 def test_usage_errors_exit_2(blob_video: Path, tmp_path: Path) -> None:
-    with pytest.raises(SystemExit) as e:
-        main(
-            [
-                "keyframes",
-                str(blob_video),
-                "--out",
-                str(tmp_path),
-                "--delta",
-                "1",
-                "--delta-frames",
-                "30",
-            ]
-        )
-    assert e.value.code == 2
-    with pytest.raises(SystemExit) as e:
-        main(["keyframes", str(blob_video), "--out", str(tmp_path), "--hands", "openpose"])
-    assert e.value.code == 2
-    with pytest.raises(SystemExit) as e:
-        main(["keyframes", str(blob_video), "--out", str(tmp_path), "--max-side", "-4"])
-    assert e.value.code == 2
+    base = ["keyframes", str(blob_video), "--out", str(tmp_path)]
+    assert main([*base, "--delta", "1", "--delta-frames", "30"]) == 2
+    assert main([*base, "--hands", "openpose"]) == 2
+    assert main([*base, "--max-side", "-4"]) == 2
 
 
 def test_speed_plot_marks_completion_frames(blob_video: Path, tmp_path: Path) -> None:
