@@ -4,6 +4,8 @@ supports dict is changed), in time linear in the objects (issue J 19)."""
 
 from __future__ import annotations
 
+import copy
+import pickle
 import time
 
 from hypothesis import given
@@ -66,8 +68,9 @@ def test_same_answers_as_the_scan(
             sup.pop(edit[1], None)
         elif op == "update":
             sup.update(edit[1])
-        elif op == "copy":  # as perception/analysis.py copies a world
+        elif op == "copy":  # as perception/analysis.py copies a world; pickled, deep-copied
             world = World(dict(world.supports))
+            world = pickle.loads(pickle.dumps(copy.deepcopy(world)))
         elif op == "setdefault":
             sup.setdefault(edit[1], edit[2])
         elif op == "popitem" and sup:

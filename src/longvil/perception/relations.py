@@ -97,6 +97,9 @@ class Supports(dict[str, SupportOf]):
         self.update(other)
         return self
 
+    def __reduce__(self) -> tuple[type[Supports], tuple[dict[str, SupportOf]]]:
+        return (Supports, (dict(self),))  # pickled and copied as a plain dict, counted again
+
     def on_count(self, name: str) -> int:
         """How many objects stand on ``name``."""
         return self._on.get(name, 0)
