@@ -6,14 +6,18 @@ Exit codes: 0 success, 2 bad input (one clear line on stderr, no traceback), 1 i
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from longvil import __version__
+from longvil import cli_types as num
 from longvil.errors import LongvilError
+from longvil.extras import missing_extra, require
+from longvil.outpaths import check_output_dir, check_output_file, error_of, writing
 
 if TYPE_CHECKING:
     from longvil.agent.outputs import ImitationResult
@@ -29,15 +33,11 @@ DATA_HELP = "benchmark root, or hf://owner/name[@REV] (fetched from the Hub on f
 class _Parser(argparse.ArgumentParser):
     """argparse, but usage errors exit with code 2 and one line (argparse's own convention)."""
 
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
-def _levels(text: str) -> list[int]:
-    try:
-        levels = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"levels must look like 1,2,3, not {text!r}") from None
-    if not levels or any(lvl < 1 for lvl in levels):
-        raise argparse.ArgumentTypeError(f"levels must look like 1,2,3, not {text!r}")
-    return levels
+
+_levels = num.levels
 
 
 def _conditions(text: str) -> tuple[str, ...]:
@@ -113,6 +113,9 @@ def _run_eval(args: argparse.Namespace) -> int:
     if len(names) > len(args.pred):
         raise LongvilError("more --name than --pred options")
     args.data = resolve_data(args.data)
+    for option, path in (("--json", args.json), ("--markdown", args.markdown)):
+        if path is not None:
+            check_output_file(path, option)
     samples = load_benchmark(args.data, conditions=args.condition, levels=args.levels)
     evals = [
         (evaluate_run if is_run_folder(pred) else evaluate)(
@@ -132,10 +135,12 @@ def _run_eval(args: argparse.Namespace) -> int:
             payload = evals[0].to_json()
         else:
             payload = {"mode": args.mode, "runs": [e.to_json() for e in evals]}
-        atomic_write_json(args.json, payload)
+        with writing(args.json):
+            atomic_write_json(args.json, payload)
         print(f"wrote {args.json}")
     if args.markdown:
-        atomic_write_text(args.markdown, markdown_table(rows, digits))
+        with writing(args.markdown):
+            atomic_write_text(args.markdown, markdown_table(rows, digits))
         print(f"wrote {args.markdown}")
     return 0
 
@@ -188,12 +193,18 @@ def _run_report(args: argparse.Namespace) -> int:
         raise LongvilError("more --name than PRED folders")
     if args.out is None and args.latex is None:
         raise LongvilError("report needs --out FILE.html and/or --latex F.tex")
+    if args.out is not None:
+        check_output_file(args.out, "--out")
+    if args.latex is not None:
+        check_output_file(args.latex, "--latex")
+    require("longvil report", "matplotlib")
     defaults = default_run_names(args.pred)
     preds = [(names[i] if i < len(names) else defaults[i], p) for i, p in enumerate(args.pred)]
     args.data = resolve_data(args.data)
     samples = load_benchmark(args.data, conditions=args.condition)
     if args.out is not None:
-        methods = write_benchmark_report(samples, preds, args.data, args.out)
+        with writing(args.out):
+            methods = write_benchmark_report(samples, preds, args.data, args.out)
         rows = [(m.name, m.strict.summary) for m in methods]
     else:
         rows = [(n, evaluate(samples, p, "strict", n).summary) for n, p in preds]
@@ -203,7 +214,8 @@ def _run_report(args: argparse.Namespace) -> int:
     if args.out is not None:
         print(f"wrote {args.out}")
     if args.latex is not None:
-        print(write_latex_report(args.latex, rows, args.with_paper))
+        with writing(args.latex):
+            print(write_latex_report(args.latex, rows, args.with_paper))
     return 0
 
 
@@ -212,20 +224,25 @@ def _run_report(args: argparse.Namespace) -> int:
 
 
 def _objects(text: str) -> list[str]:
+    from longvil.domain import check_object_names
+
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
         raise argparse.ArgumentTypeError("--objects takes a comma-separated list of names")
-    return names
+    try:
+        return check_object_names(names)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _price(text: str) -> tuple[float, float]:
-    from longvil.vlm.openai_compat import Price
-
-    try:
-        p = Price.parse(text)
-    except LongvilError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return (p.input_per_mtok, p.output_per_mtok)
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(
+            f"price must look like IN,OUT (USD per million tokens), not {text[:40]!r}"
+        )
+    usd = num.float_in(0.0, 10_000.0)
+    return usd(parts[0]), usd(parts[1])
 
 
 def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
@@ -276,38 +293,71 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--temperature",
-        type=float,
+        type=num.temperature,
         default=0.0,
         help="sampling temperature of the model calls (default 0; above 0 calls are not cached)",
     )
-    p.add_argument("--max-side", type=int, default=768, metavar="N", help="longest image side sent")
     p.add_argument(
-        "--max-tokens", type=int, default=2048, metavar="N", help="longest model reply (2048)"
+        "--max-side",
+        type=num.int_in(64, 4096),
+        default=768,
+        metavar="N",
+        help="longest image side sent",
     )
     p.add_argument(
-        "--max-calls", type=int, metavar="N", help="model calls per video (default 2T+4, 5 batched)"
+        "--max-tokens",
+        type=num.int_in(1, 131072),
+        default=2048,
+        metavar="N",
+        help="longest model reply (2048)",
     )
-    p.add_argument("--timeout", type=float, default=120.0, metavar="S", help="per-call timeout")
     p.add_argument(
-        "--retries", type=int, default=4, metavar="N", help="retries after the first attempt"
+        "--max-side",
+        type=num.int_in(64, 4096),
+        default=768,
+        metavar="N",
+        help="longest image side sent",
     )
-    p.add_argument("--backoff", type=float, default=0.5, metavar="S", help="first retry delay")
+    p.add_argument("--max-tokens", type=num.int_in(1, 131072), default=2048)
+    p.add_argument(
+        "--max-calls",
+        type=num.int_in(1, 10000),
+        metavar="N",
+        help="model calls per video (default 2T+4, 5 batched)",
+    )
+    p.add_argument(
+        "--timeout", type=num.timeout_s, default=120.0, metavar="S", help="per-call timeout"
+    )
+    p.add_argument(
+        "--retries",
+        type=num.int_in(0, 20),
+        default=4,
+        metavar="N",
+        help="retries after the first attempt",
+    )
+    p.add_argument(
+        "--backoff", type=num.backoff_s, default=0.5, metavar="S", help="first retry delay"
+    )
     p.add_argument(
         "--max-retry-after",
-        type=_positive_float,
+        type=num.float_in(0.0, 3600.0, open_low=True),
         default=60.0,
         metavar="S",
         help="longest Retry-After honoured; a longer one is cut to it (60)",
     )
     p.add_argument(
-        "--max-reply-mb", type=_positive_float, default=2.0, metavar="MB", help="reply size cap (2)"
+        "--max-reply-mb",
+        type=num.float_in(0.001, 1024.0),
+        default=2.0,
+        metavar="MB",
+        help="reply size cap (2)",
     )
     p.add_argument(
         "--price", type=_price, metavar="IN,OUT", help="USD per million input,output tokens"
     )
     p.add_argument(
         "--concurrency",
-        type=int,
+        type=num.int_in(1, 32),
         default=4,
         metavar="N",
         help="model calls in flight at once during plan reflection (default 4)",
@@ -315,7 +365,10 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--replay", type=Path, metavar="FILE", help="transcript for --backend replay")
     p.add_argument("--script", type=Path, metavar="FILE", help="replies for --backend scripted")
     p.add_argument(
-        "--keyframes", metavar="LIST|FILE", help="use these keyframes (0,43,75 or keyframes.json)"
+        "--keyframes",
+        type=num.keyframes_arg,
+        metavar="LIST|FILE",
+        help="use these keyframes (0,43,75 or keyframes.json)",
     )
     p.add_argument(
         "--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)"
@@ -331,7 +384,10 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         ),
     )
     p.add_argument(
-        "--delta-frames", type=int, metavar="N", help="keyframe-completion gap threshold"
+        "--delta-frames",
+        type=num.int_in(1, 1_000_000),
+        metavar="N",
+        help="keyframe-completion gap threshold",
     )
     p.add_argument(
         "--cache-dir",
@@ -455,8 +511,12 @@ def _run_imitate(args: argparse.Namespace) -> int:
     from longvil.run_folder import staged_run
 
     _check_imitate_execute(args)
+    check_output_dir(args.out)
+    require("longvil imitate", "cv2", "matplotlib")
     objects = args.objects if args.objects is not None else read_object_list(args.task)
     config = _pipeline_config(args)
+    if "openai" in {config.backend, *config.roles.values()}:
+        require("longvil imitate", "openai", "httpx")
     if args.method != "longvil":
         if args.keyframes:
             raise LongvilError(f"--keyframes is for LongVIL; {args.method} selects its own frames")
@@ -586,8 +646,8 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
         metavar="1,2,3",
         help="these levels only (default all)",
     )
-    r.add_argument("--limit", type=_positive_int, metavar="N", help="the first N tasks only")
-    r.add_argument("--jobs", type=_positive_int, default=1, metavar="N", help="parallel processes")
+    r.add_argument("--limit", type=num.positive_int, metavar="N", help="the first N tasks only")
+    r.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="parallel processes")
     r.add_argument(
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
@@ -681,7 +741,7 @@ def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
         help="output folder (default demo_out): benchmark/, predictions/, report.html",
     )
     p.add_argument(
-        "--jobs", type=_positive_int, default=1, metavar="N", help="videos run in parallel (1)"
+        "--jobs", type=num.jobs, default=1, metavar="N", help="videos run in parallel (1)"
     )
     p.add_argument(
         "--fresh",
@@ -695,6 +755,9 @@ def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _run_demo(args: argparse.Namespace) -> int:
     from longvil.bench.report import text_table
     from longvil.demo import run_demo
+
+    check_output_dir(args.out)
+    require("longvil demo", "cv2", "matplotlib", "longvil.sim._pybullet", "imageio_ffmpeg")
 
     def say(text: str) -> None:
         print(f"longvil demo: {text}", flush=True)
@@ -734,14 +797,6 @@ def _run_demo(args: argparse.Namespace) -> int:
 # synth
 
 
-def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(t) for t in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"size must look like 640x360, not {text!r}") from None
-    return w, h
-
-
 def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "synth",
@@ -755,8 +810,10 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument(
         "--out", required=True, type=Path, metavar="ROOT", help="benchmark root to write"
     )
-    p.add_argument("--tasks", required=True, type=int, metavar="N", help="number of tasks")
-    p.add_argument("--seed", required=True, type=int, metavar="S", help="random seed")
+    p.add_argument(
+        "--tasks", required=True, type=num.int_in(1, 100_000), metavar="N", help="number of tasks"
+    )
+    p.add_argument("--seed", required=True, type=num.seed, metavar="S", help="random seed")
     p.add_argument(
         "--levels",
         type=_levels,
@@ -766,7 +823,7 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument(
         "--max-actions",
-        type=int,
+        type=num.int_in(1, 200),
         default=18,
         metavar="N",
         help="longest task (default 18; more stretches level 3 for long-horizon studies)",
@@ -780,10 +837,14 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
         help="which videos of each task (default all: clean and complex)",
     )
     p.add_argument(
-        "--size", type=_size, default=(640, 360), metavar="WxH", help="frame size (640x360)"
+        "--size",
+        type=num.frame_size,
+        default=(640, 360),
+        metavar="WxH",
+        help="frame size (640x360)",
     )
-    p.add_argument("--fps", type=float, default=30.0, metavar="F", help="frame rate (30)")
-    p.add_argument("--jobs", type=int, default=1, metavar="N", help="render processes (1)")
+    p.add_argument("--fps", type=num.fps, default=30.0, metavar="F", help="frame rate (30)")
+    p.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="render processes (1)")
     p.add_argument(
         "--photometric",
         action="store_true",
@@ -797,6 +858,7 @@ def _run_synth(args: argparse.Namespace) -> int:
     from longvil.bench.synth.generate import SynthOptions, generate
     from longvil.bench.synth.stats import distribution_table
 
+    check_output_dir(args.out)
     options = SynthOptions(
         out=args.out,
         tasks=args.tasks,
@@ -828,28 +890,6 @@ def _run_synth(args: argparse.Namespace) -> int:
 # keyframes
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a positive whole number, not {text!r}"
-        ) from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive whole number, not {text!r}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}") from None
-    if not v > 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, not {text!r}")
-    return v
-
-
 def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "keyframes",
@@ -873,10 +913,13 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     delta = p.add_mutually_exclusive_group()
     delta.add_argument(
-        "--delta", type=_positive_float, metavar="SECONDS", help="completion gap Δ in seconds"
+        "--delta", type=num.delta_s, metavar="SECONDS", help="completion gap Δ in seconds"
     )
     delta.add_argument(
-        "--delta-frames", type=_positive_int, metavar="N", help="completion gap Δ in frames"
+        "--delta-frames",
+        type=num.int_in(1, 1_000_000),
+        metavar="N",
+        help="completion gap Δ in frames",
     )
     p.add_argument(
         "--no-completion", action="store_true", help="keyframes from the speed minima only"
@@ -895,19 +938,17 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument(
         "--max-side",
-        type=_positive_int,
+        type=num.int_in(16, 8192),
         metavar="N",
         help="downscale frames to this longest side before tracking",
     )
     p.add_argument(
         "--detect-every",
-        type=_positive_int,
+        type=num.int_in(1, 1000),
         metavar="K",
         help="MediaPipe: look for new hands every K frames (default 3; 1 = stock MediaPipe)",
     )
-    p.add_argument(
-        "--fps", type=_positive_float, help="frame rate of a folder of frames (default 30)"
-    )
+    p.add_argument("--fps", type=num.fps, help="frame rate of a folder of frames (default 30)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_run_keyframes)
 
@@ -926,6 +967,7 @@ def _run_keyframes(args: argparse.Namespace) -> int:
             f"longvil keyframes needs {missing}: pip install 'longvil[video]'"
         ) from None
 
+    check_output_dir(args.out)
     params = KeyframeParams(
         completion="none" if args.no_completion else args.completion,
         delta_s=args.delta,
@@ -993,9 +1035,13 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON")
     p.add_argument("--no-render", action="store_true", help="render nothing (no video)")
     p.add_argument(
-        "--size", type=_size, default=(480, 270), metavar="WxH", help="video size (480x270)"
+        "--size",
+        type=num.frame_size,
+        default=(480, 270),
+        metavar="WxH",
+        help="video size (480x270)",
     )
-    p.add_argument("--fps", type=float, default=24.0, metavar="F", help="video frame rate (24)")
+    p.add_argument("--fps", type=num.fps, default=24.0, metavar="F", help="video frame rate (24)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
     p.set_defaults(handler=_run_execute)
 
@@ -1005,15 +1051,17 @@ def _print_execution(result: object) -> None:
 
     assert isinstance(result, Execution)
     n_done = sum(s.ok for s in result.steps)
+    matches = "null" if result.matches_symbolic is None else str(result.matches_symbolic).lower()
     print(
-        f"{result.task}: ok={str(result.ok).lower()} "
-        f"matches_symbolic={str(result.matches_symbolic).lower()} "
+        f"{result.task}: ok={str(result.ok).lower()} matches_symbolic={matches} "
         f"({n_done}/{result.planned_actions} actions, {result.sim_seconds:.1f} s simulated, "
         f"{result.wall_seconds:.1f} s wall)"
     )
     for e in result.errors:
         where = f"line {e.line}: " if e.line is not None else ""
         print(f"  error ({e.kind}): {where}{e.message}")
+    if result.reason is not None:
+        print(f"  not compared with the strict world: {result.reason}")
     for d in result.differences:
         print(f"  differs from the strict world: {d}")
 
@@ -1022,12 +1070,11 @@ def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
     size: tuple[int, int], fps: float, progress: bool = True,
 ) -> object:  # fmt: skip
-    from longvil.bench.dataset import load_task
-    from longvil.io_utils import atomic_write_json
+    from longvil.io_utils import atomic_write_text
     from longvil.progress import progress_bar
-    from longvil.sim.execute import execute_program, read_program
+    from longvil.sim.execute import execute_program, load_execution_task, read_program
 
-    task = load_task(task_path)
+    task = load_execution_task(task_path)
     text = read_program(program)
     with progress_bar(desc="executing", unit="action", enabled=progress) as bar:
 
@@ -1037,12 +1084,22 @@ def _execute_to(
 
         result = execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
     if json_path is not None:
-        atomic_write_json(json_path, result.to_json())
+        text = json.dumps(result.to_json(), indent=2, ensure_ascii=False, allow_nan=False)
+        with writing(json_path):
+            atomic_write_text(json_path, text + "\n")
     return result
 
 
 def _run_execute(args: argparse.Namespace) -> int:
     video = None if args.no_render else args.video
+    for option, path in (("--video", video), ("--json", args.json)):
+        if path is not None:
+            check_output_file(path, option)
+    require(
+        "longvil execute",
+        "longvil.sim._pybullet",
+        *(("imageio_ffmpeg",) if video is not None else ()),
+    )
     result = _execute_to(
         args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress
     )
@@ -1086,15 +1143,9 @@ def _check_imitate_execute(args: argparse.Namespace) -> None:
             "--execute needs --task SAMPLE.json: the simulated scene is built from the sample's "
             "positions (the pipeline itself still sees only its object_list)"
         )
-    from longvil.bench.dataset import load_task
+    from longvil.sim.execute import load_execution_task
 
-    task = load_task(args.task)
-    missing = [o for o in task.object_list if o not in task.positions]
-    if missing:
-        raise ConfigError(
-            f"--execute: {args.task} has no position for {', '.join(missing)}; the simulated "
-            "scene is built from the sample's positions"
-        )
+    load_execution_task(args.task)  # positions for every object, a scene that can exist
 
 
 #: the run report's execution video: small, so that ``--execute`` costs seconds, not minutes
@@ -1164,7 +1215,10 @@ def _setup_logging(verbose: bool) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed in one line
+        return exc.code if isinstance(exc.code, int) else 2
     _setup_logging(args.verbose)
     handler: Handler = args.handler
     try:
@@ -1177,8 +1231,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # Ctrl-C: 130; SIGTERM (bench run): 143
         print("longvil: interrupted", file=sys.stderr)
         return int(getattr(exc, "exit_code", 130))
+    except ImportError as exc:  # an optional package missing where no check caught it earlier
+        err = missing_extra(exc, f"longvil {args.command}")
+        if err is None:
+            raise
+        print(f"longvil: error: {err}", file=sys.stderr)
+        return err.exit_code
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # a write that failed mid-run (disk full, ...): one line, exit 1/2
+        out = error_of(exc, str(exc.filename) if exc.filename else "an output file")
+        print(f"longvil: error: {out}", file=sys.stderr)
+        return out.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover

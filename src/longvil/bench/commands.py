@@ -74,7 +74,7 @@ def run_download(args: argparse.Namespace) -> int:
 
 
 def add_check(bsub: Any) -> None:
-    from longvil.cli import _positive_int as positive
+    from longvil.cli_types import jobs as positive
 
     p = bsub.add_parser(
         "check",
