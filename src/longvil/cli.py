@@ -312,14 +312,6 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         help="longest model reply (2048)",
     )
     p.add_argument(
-        "--max-side",
-        type=num.int_in(64, 4096),
-        default=768,
-        metavar="N",
-        help="longest image side sent",
-    )
-    p.add_argument("--max-tokens", type=num.int_in(1, 131072), default=2048)
-    p.add_argument(
         "--max-calls",
         type=num.int_in(1, 10000),
         metavar="N",

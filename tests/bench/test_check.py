@@ -139,9 +139,8 @@ def test_usage_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     (tmp_path / "empty").mkdir()
     assert main(["bench", "check", str(tmp_path / "empty")]) == 2
     assert "no task files" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exc:
-        main(["bench", "check"])
-    assert exc.value.code == 2
+    assert main(["bench", "check"]) == 2  # argparse's usage error: exit 2, one line
+    assert "the following arguments are required: ROOT" in capsys.readouterr().err
 
 
 def test_counts_are_held_against_what_a_download_recorded(tmp_path: Path) -> None:

@@ -41,9 +41,15 @@ def add_download(bsub: Any) -> None:
     p.add_argument(
         "--out", type=Path, default=Path("LongVILBench"), metavar="ROOT", help="(./LongVILBench)"
     )
-    p.add_argument("--levels", type=levels, default=[1, 2, 3], metavar="1,2,3")
     p.add_argument(
-        "--condition", type=conditions, default=("clean", "complex"), metavar="clean|complex|all"
+        "--levels", type=levels, default=[1, 2, 3], metavar="1,2,3", help="these levels only"
+    )
+    p.add_argument(
+        "--condition",
+        type=conditions,
+        default=("clean", "complex"),
+        metavar="clean|complex|all",
+        help="which videos to fetch (default all: clean and complex)",
     )
     p.add_argument("--annotations-only", action="store_true", help="the task files only, no videos")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
