@@ -551,6 +551,11 @@ def _print_imitation(res: ImitationResult) -> None:
     )
     if res.plan.code_issues:
         print(f"unresolved code issues: {'; '.join(res.plan.code_issues)}")
+    from longvil.agent.plan_warnings import empty_plan_warning
+
+    warning = empty_plan_warning(res.plan, res.trace)
+    if warning is not None:
+        print(f"longvil: warning: {warning}", file=sys.stderr)
 
 
 def _write_run_report(out: Path, task_path: Path | None, location: Path | None = None) -> Path:

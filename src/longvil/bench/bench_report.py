@@ -19,6 +19,7 @@ from longvil.bench.metrics import METRICS, Evaluation, aggregate, evaluate
 from longvil.bench.report import PAPER_LEVELS
 from longvil.bench.runner import FAILURE_FILE, RUN_FILE
 from longvil.io_utils import atomic_write_text
+from longvil.jsonio import read_json
 
 
 @dataclass
@@ -315,8 +316,8 @@ def run_record(pred: Path) -> str:
     parts = []
     if path.is_file():
         try:
-            rec = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            rec = read_json(path)
+        except (OSError, ValueError):  # JsonInputError is a ValueError: deep, NaN, not JSON
             rec = None
         if isinstance(rec, dict):
             parts.append(
@@ -331,8 +332,9 @@ def run_record(pred: Path) -> str:
         rows = []
         for f in fails:
             try:
-                err = json.loads(f.read_text(encoding="utf-8")).get("error", "")
-            except (OSError, json.JSONDecodeError):
+                data = read_json(f)
+                err = data.get("error", "") if isinstance(data, dict) else ""
+            except (OSError, ValueError):
                 err = "unreadable failure record"
             rows.append([f.parent.name, err])
         parts.append(
@@ -346,7 +348,7 @@ def run_method_name(pred: Path) -> str | None:
     """The method a ``bench run`` folder holds (``config.method`` of its ``run.json``), or
     ``None`` when the record is missing, unreadable or names none."""
     try:
-        rec = json.loads((pred / RUN_FILE).read_text(encoding="utf-8"))
+        rec = read_json(pred / RUN_FILE)
     except (OSError, ValueError):
         return None
     config = rec.get("config") if isinstance(rec, dict) else None

@@ -17,6 +17,7 @@ from longvil.bench import html as H
 from longvil.bench.dataset import TaskSample
 from longvil.domain import Action
 from longvil.io_utils import atomic_write_text
+from longvil.jsonio import read_json
 
 REPORT_FILE = "report.html"
 
@@ -31,8 +32,8 @@ STRIP_LEGEND = (
 
 def _load(path: Path) -> Any:
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
+        return read_json(path)
+    except (OSError, ValueError):  # not JSON, nested too deeply, NaN: shown as absent
         return None
 
 
