@@ -44,4 +44,6 @@ SLOW_TESTS: dict[str, str] = {
     "tests/perception/test_perception_units.py::test_tracking_the_real_sample": "tracks the real video",
     "tests/baselines/test_report_rows.py::test_report_has_a_row_per_method": "three method runs",
     "tests/sim/test_sim_kinematics.py::test_a_pose_just_in_front_of_the_base_needs_the_hand_to_lean": "IK sweep",
+    "tests/baselines/test_cli_gpt4v.py::test_three_calls_five_frames_published_sampling": "MediaPipe pass (~18 s)",
+    "tests/agent/test_cli_imitate.py::test_default_keyframes_from_hand_speed": "MediaPipe pass (~20 s)",
 }
