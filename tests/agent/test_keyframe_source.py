@@ -49,7 +49,8 @@ class _Analysis:
 
 
 class _Role:
-    analyses: ClassVar[list[int]] = []  # id of each analysis made (one per run)
+    # each analysis made (one per run), kept alive so that no two can share an id()
+    analyses: ClassVar[list[_Analysis]] = []
 
     def __init__(self, ctx: BackendContext) -> None:
         self.state = ctx.state
@@ -57,7 +58,7 @@ class _Role:
     def analysis(self, scene: Scene) -> _Analysis:
         def make() -> _Analysis:
             a = _Analysis(scene)
-            _Role.analyses.append(id(a))
+            _Role.analyses.append(a)
             return a
 
         return self.state.memo(("analysis", scene), make)
@@ -192,7 +193,8 @@ def test_every_run_gets_a_fresh_state(backend: str, hand_speed: list[Path], tmp_
     with open_frames(VIDEO) as frames:
         pipe.run(VIDEO, OBJECTS, frames=frames)
         pipe.run(VIDEO, OBJECTS, frames=frames)
-    assert len(_Role.analyses) == 2 and len(set(_Role.analyses)) == 2
+    first, second = _Role.analyses
+    assert first is not second
 
 
 def test_run_state_computes_once_and_not_after_a_failure() -> None:
