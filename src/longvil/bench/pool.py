@@ -20,7 +20,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.process import BaseProcess
 from types import FrameType
 
@@ -50,24 +50,6 @@ def worker_init(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _raise_terminated(signum: int, frame: FrameType | None) -> None:
-    raise Terminated()
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """While inside, ``SIGTERM`` raises :class:`Terminated` in the main thread (elsewhere, or
-    where signals cannot be handled, nothing changes)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def children() -> set[BaseProcess]:
     """The live ``multiprocessing`` children of this process."""
     return set(multiprocessing.active_children())
@@ -87,3 +69,50 @@ def stop_workers(workers: Iterable[BaseProcess], grace_s: float = 3.0) -> None:
             with contextlib.suppress(OSError, ValueError):
                 p.kill()
             p.join(1.0)
+
+
+#: Seconds the orderly stop after Ctrl-C / SIGTERM may take before the run is ended by force
+#: (the orderly stop takes about 1 s; one whole-suite run in 5 hung in it — a rare deadlock in
+#: the process pool's shutdown — so this bound is what guarantees the exit).
+FORCE_EXIT_S = 6.0
+
+
+@contextlib.contextmanager
+def bounded_stop(cleanup: Callable[[], None], grace_s: float = FORCE_EXIT_S) -> Iterator[None]:
+    """While inside, Ctrl-C and ``SIGTERM`` (main thread only) raise as usual *and* start a
+    timer: if the process is still here ``grace_s`` later, every child is killed, ``cleanup``
+    runs and the process exits at once (130 for Ctrl-C, 143 for ``SIGTERM``)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    started = threading.Event()
+
+    def force(code: int) -> None:
+        if started.wait(0) and not done.wait(grace_s):
+            for p in multiprocessing.active_children():
+                with contextlib.suppress(OSError, ValueError):
+                    p.kill()
+            with contextlib.suppress(Exception):
+                cleanup()
+            with contextlib.suppress(Exception):
+                sys.stderr.write("longvil: interrupted (the orderly stop hung; ended by force)\n")
+                sys.stderr.flush()
+            os._exit(code)
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if not started.is_set():
+            started.set()
+            code = 128 + signum
+            threading.Thread(target=force, args=(code,), daemon=True).start()
+        if signum == signal.SIGTERM:
+            raise Terminated()
+        raise KeyboardInterrupt()
+
+    done = threading.Event()
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        done.set()
+        for s, h in previous.items():
+            signal.signal(s, h)

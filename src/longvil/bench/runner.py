@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from longvil.bench.dataset import BenchSample
-from longvil.bench.lock import PredLock
-from longvil.bench.pool import children, sigterm_as_interrupt, stop_workers, worker_init
+from longvil.bench.lock import LOCK_FILE, PredLock
+from longvil.bench.pool import bounded_stop, children, stop_workers, worker_init
 from longvil.bench.run_record import (
     RUN_FILE,
     Invocation,
@@ -246,7 +246,12 @@ def run_benchmark(
     stopped, staging removed).
     """
     pred_root = ensure_writable_dir(Path(pred_root))
-    with PredLock(pred_root), sigterm_as_interrupt():
+
+    def cleanup() -> None:  # only if the orderly stop hangs: what a kill would leave behind
+        shutil.rmtree(pred_root / STAGING, ignore_errors=True)
+        (pred_root / LOCK_FILE).unlink(missing_ok=True)
+
+    with PredLock(pred_root), bounded_stop(cleanup):
         return _run_locked(samples, pred_root, fn, jobs, retry_failed, progress, config or {})
 
 
