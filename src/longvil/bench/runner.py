@@ -247,12 +247,19 @@ def run_benchmark(
     """
     pred_root = ensure_writable_dir(Path(pred_root))
 
+    live: dict[str, Any] = {}  # the run's invocation and summary, for a forced stop
+
     def cleanup() -> None:  # only if the orderly stop hangs: what a kill would leave behind
         shutil.rmtree(pred_root / STAGING, ignore_errors=True)
+        inv, summ = live.get("invocation"), live.get("summary")
+        if isinstance(inv, Invocation) and isinstance(summ, RunSummary):
+            summ.ended = "interrupted"
+            inv.summary = summ.counts()
+            _append_invocation(pred_root, inv, replace_last=True)
         (pred_root / LOCK_FILE).unlink(missing_ok=True)
 
     with PredLock(pred_root), bounded_stop(cleanup):
-        return _run_locked(samples, pred_root, fn, jobs, retry_failed, progress, config or {})
+        return _run_locked(samples, pred_root, fn, jobs, retry_failed, progress, config or {}, live)
 
 
 def _run_locked(
@@ -263,6 +270,7 @@ def _run_locked(
     retry_failed: bool,
     progress: bool,
     config: dict[str, Any],
+    live: dict[str, Any] | None = None,
 ) -> RunSummary:
     from longvil.progress import progress_bar
 
@@ -276,6 +284,8 @@ def _run_locked(
     except OSError as exc:
         raise output_error(pred_root / RUN_FILE, exc) from None
     summary = RunSummary(len(samples), skipped, 0, 0, 0, 0.0, 0.0)
+    if live is not None:
+        live.update(invocation=invocation, summary=summary)
     t0 = time.perf_counter()
     bar = progress_bar(
         total=len(samples),
