@@ -167,6 +167,12 @@ def _infer(data: dict[str, Any], path: Path) -> dict[str, Any]:
 
 def load_task(path: str | Path) -> TaskSample:
     """Read and validate one task file; a bad file raises :class:`DatasetError` naming the field."""
+    return validate_task(read_task_json(path), Path(path))
+
+
+def read_task_json(path: str | Path) -> dict[str, Any]:
+    """A task file's JSON object, read strictly (:mod:`longvil.jsonio`); :class:`DatasetError`
+    naming the file when it is missing, unreadable, not JSON or not an object."""
     path = Path(path)
     try:
         data = read_json(path)
@@ -178,7 +184,7 @@ def load_task(path: str | Path) -> TaskSample:
         raise DatasetError(path, exc.reason) from None
     if not isinstance(data, dict):
         raise DatasetError(path, f"expected a JSON object, found {type(data).__name__}")
-    return validate_task(data, path)
+    return data
 
 
 def validate_task(data: dict[str, Any], path: str | Path = "<sample>") -> TaskSample:

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from longvil.bench.dataset import TaskSample, validate_task
+from longvil.bench.dataset import TaskSample, read_task_json, validate_task
 from longvil.domain import Action, Op, check_object_names
 from longvil.errors import (
     ConfigError,
@@ -230,19 +230,8 @@ def load_execution_task(path: str | Path) -> TaskSample:
     """A task file for :func:`execute_program`, read strictly: valid JSON with finite numbers
     only, object names without control characters, a position for every object, and a scene
     that can exist (:func:`scene_problem`).  Raises :class:`DatasetError` naming the file."""
-    from longvil.jsonio import JsonInputError, read_json
-
     path = Path(path)
-    try:
-        data = read_json(path)
-    except FileNotFoundError:
-        raise DatasetError(path, "no such file") from None
-    except OSError as exc:
-        raise DatasetError(path, f"cannot read: {exc.strerror or exc}") from None
-    except JsonInputError as exc:
-        raise DatasetError(path, exc.reason) from None
-    if not isinstance(data, dict):
-        raise DatasetError(path, f"expected a JSON object, found {type(data).__name__}")
+    data = read_task_json(path)
     names = data.get("object_list")
     if isinstance(names, list) and all(isinstance(n, str) for n in names):
         try:  # first: a name with a newline is the problem, not its missing position
