@@ -376,6 +376,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         ),
     )
     p.add_argument(
+        "--vision-config",
+        type=Path,
+        metavar="FILE.json",
+        help="the vision backend's thresholds: any subset of VisionConfig's fields (docs/vision.md)",
+    )
+    p.add_argument(
         "--delta-frames",
         type=num.int_in(1, 1_000_000),
         metavar="N",
@@ -454,10 +460,14 @@ def _pipeline_config(args: argparse.Namespace) -> PipelineConfig:
         parse_role_overrides,
     )
     from longvil.errors import ConfigError
+    from longvil.perception.config import VisionConfig, load_vision_config
 
+    vision_file = getattr(args, "vision_config", None)
+    vision = VisionConfig() if vision_file is None else load_vision_config(vision_file)
     try:
         config = PipelineConfig(
             backend=_backend_of(args),
+            vision=vision,
             roles=parse_role_overrides(args.role),
             ablation=args.ablation,
             batched=args.batched,

@@ -27,6 +27,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, field_serializer, field_validator
 
 from longvil.errors import ConfigError
+from longvil.perception.config import VisionConfig
 
 ROLES: tuple[str, ...] = (
     "GetPlan",
@@ -126,6 +127,8 @@ class PipelineConfig(BaseModel):
     delta_frames: int | None = Field(None, ge=1)
     condition: Literal["clean", "complex"] | None = None
     vlm: VLMOptions = Field(default_factory=VLMOptions)
+    #: the vision backend's thresholds (``--vision-config FILE.json``; docs/vision.md)
+    vision: VisionConfig = Field(default_factory=VisionConfig)
     #: options of a baseline method (``--method-option KEY=VALUE``; each method validates its own)
     method_options: dict[str, str] = Field(default_factory=dict)
 

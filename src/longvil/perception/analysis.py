@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from longvil.domain import Action, PlanStep, Relation
 from longvil.errors import VideoError
+from longvil.perception.config import VisionConfig
 from longvil.perception.events import DrawerAction, Event, Move, manipulation_events
 from longvil.perception.relations import Judgement, World, judge
 from longvil.perception.segment import downscale
@@ -232,9 +233,14 @@ def plan_events(
 
 
 def analyse(
-    video: str, frames: Any, objects: tuple[str, ...], progress: bool | None = None
+    video: str,
+    frames: Any,
+    objects: tuple[str, ...],
+    progress: bool | None = None,
+    config: VisionConfig | None = None,
 ) -> SceneAnalysis:
-    """Track ``objects`` through the video and judge every manipulation."""
+    """Track ``objects`` through the video and judge every manipulation (``config``: the
+    thresholds; the defaults where ``None``)."""
     t0 = time.perf_counter()
     fps = float(frames.fps)
     count = int(frames.frame_count)

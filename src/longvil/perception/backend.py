@@ -53,6 +53,7 @@ from longvil.agent.roles import (
 from longvil.agent.run_state import RunState
 from longvil.domain import Op, PlanStep, Relation
 from longvil.perception.analysis import PlannedEvent, SceneAnalysis, analyse
+from longvil.perception.config import VisionConfig
 from longvil.perception.events import DrawerAction, Move, moved_between
 from longvil.perception.relations import relation_to
 from longvil.perception.segment import Blob
@@ -65,10 +66,12 @@ MIN_MARGIN = 0.15
 # The shared analysis (one per run: in the backend's RunState)
 
 
-def analysis_of(scene: Scene, state: RunState) -> SceneAnalysis:
+def analysis_of(scene: Scene, state: RunState, config: VisionConfig | None = None) -> SceneAnalysis:
     """The scene's analysis: computed on first use in this run, then shared by the roles."""
+    cfg = config if config is not None else VisionConfig()
     return state.memo(
-        ("vision.analysis", scene), lambda: analyse(scene.video, scene.frames, scene.objects)
+        ("vision.analysis", scene),
+        lambda: analyse(scene.video, scene.frames, scene.objects, config=cfg),
     )
 
 
@@ -76,11 +79,12 @@ class _VisionRole:
     """A vision role: reads the run's one analysis of the scene from ``state`` (the backend's
     :class:`~longvil.agent.run_state.RunState`; roles made without one share nothing)."""
 
-    def __init__(self, state: RunState | None = None) -> None:
+    def __init__(self, state: RunState | None = None, config: VisionConfig | None = None) -> None:
         self.state = state if state is not None else RunState()
+        self.config = config if config is not None else VisionConfig()
 
     def analysis(self, scene: Scene) -> SceneAnalysis:
-        return analysis_of(scene, self.state)
+        return analysis_of(scene, self.state, self.config)
 
 
 def _bracket(keyframes: Sequence[int], start: int, end: int) -> list[int]:
@@ -425,7 +429,7 @@ class VisionSelectKeyframes(_VisionRole):
 
 def _register() -> None:
     def factory(cls: type[_VisionRole]) -> Any:
-        return lambda ctx: cls(ctx.state)
+        return lambda ctx: cls(ctx.state, ctx.config.vision)
 
     REGISTRY.register_backend(
         "vision",
