@@ -38,14 +38,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 _levels = num.levels
-
-
-def _conditions(text: str) -> tuple[str, ...]:
-    if text == "all":
-        return ("clean", "complex")
-    if text in ("clean", "complex"):
-        return (text,)
-    raise argparse.ArgumentTypeError(f"condition must be clean, complex or all, not {text!r}")
+_conditions = num.conditions
 
 
 # --------------------------------------------------------------------------------------------

@@ -128,3 +128,12 @@ def levels(text: str) -> list[int]:
     if unknown:
         raise argparse.ArgumentTypeError(f"unknown level {unknown[0]} (levels are 1, 2, 3)")
     return out
+
+
+def conditions(text: str) -> tuple[str, ...]:
+    """``--condition``: ``clean``, ``complex`` or ``all`` (both)."""
+    if text == "all":
+        return ("clean", "complex")
+    if text in ("clean", "complex"):
+        return (text,)
+    raise argparse.ArgumentTypeError(f"condition must be clean, complex or all, not {text!r}")

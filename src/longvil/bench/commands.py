@@ -14,9 +14,9 @@ from longvil.errors import LongvilError
 
 
 def _types() -> tuple[Any, Any]:
-    from longvil.cli import _conditions, _levels  # the shared option parsers
+    from longvil.cli_types import conditions, levels  # the shared option parsers
 
-    return _levels, _conditions
+    return levels, conditions
 
 
 def add_download(bsub: Any) -> None:

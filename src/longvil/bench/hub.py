@@ -25,7 +25,6 @@ from urllib.parse import urlsplit, urlunsplit
 
 from pydantic import BaseModel, ValidationError
 
-from longvil import __version__
 from longvil.bench.hub_layout import (
     Layout,
     archives_for,
@@ -39,6 +38,7 @@ from longvil.bench.hub_layout import (
 from longvil.errors import ConfigError, DatasetError, LongvilError
 from longvil.io_utils import atomic_write_text
 from longvil.jsonio import JsonInputError, read_json
+from longvil.version import __version__
 
 if TYPE_CHECKING:
     from huggingface_hub import HfApi

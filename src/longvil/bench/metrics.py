@@ -24,7 +24,12 @@ import numpy as np
 from longvil.bench.dataset import BenchSample, TaskSample
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
-from longvil.jsonio import JsonInputError, read_json
+from longvil.predictions import (
+    RESULT_FILE,
+    PredictionUnreadable,
+    prediction_blocks,
+    read_prediction,
+)
 from longvil.program.compile import actions_of_text, parse_atomic_action
 from longvil.program.dsl import join_blocks
 from longvil.world.official import UpstreamUndefined, score_official
@@ -35,8 +40,6 @@ log = logging.getLogger(__name__)
 Mode = Literal["strict", "official"]
 MODES: tuple[Mode, ...] = ("strict", "official")
 METRICS = ("EMA", "FSA", "SMS")
-
-RESULT_FILE = "Result.json"
 
 
 @dataclass
@@ -73,33 +76,6 @@ class SampleScore:
 
 # --------------------------------------------------------------------------------------------
 # Reading predictions
-
-
-class PredictionUnreadable(Exception):
-    """A ``Result.json`` that exists but cannot be used (scored ``invalid``)."""
-
-
-def read_prediction(path: Path) -> Any:
-    try:
-        return read_json(path)
-    except OSError as exc:
-        raise PredictionUnreadable(f"cannot read {RESULT_FILE}: {exc.strerror or exc}") from None
-    except JsonInputError as exc:
-        raise PredictionUnreadable(f"{RESULT_FILE}: {exc.reason}") from None
-
-
-def prediction_blocks(pred: Any) -> list[str]:
-    """The code blocks of a loaded ``Result.json`` (strict reading)."""
-    if not isinstance(pred, dict):
-        raise PredictionUnreadable(f"{RESULT_FILE} must hold a JSON object")
-    if "code" not in pred:
-        raise PredictionUnreadable(f"{RESULT_FILE} has no 'code' field")
-    code = pred["code"]
-    if isinstance(code, str):
-        return [code]
-    if not isinstance(code, list) or not all(isinstance(b, str) for b in code):
-        raise PredictionUnreadable(f"{RESULT_FILE}: 'code' must be a list of strings")
-    return code
 
 
 class AmbiguousPrediction(DatasetError):

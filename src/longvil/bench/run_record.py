@@ -21,11 +21,11 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from longvil import __version__
 from longvil.errors import DatasetError
 from longvil.io_utils import atomic_write_json
 from longvil.jsonio import JsonInputError, read_json
 from longvil.redact import redact_argv, redact_json
+from longvil.version import __version__
 
 RUN_FILE = "run.json"
 

@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from longvil.bench.dataset import TaskSample, read_task_json, validate_task
 from longvil.domain import Action, Op, check_object_names
 from longvil.errors import (
     ConfigError,
@@ -49,12 +48,14 @@ from longvil.errors import (
     ProgramError,
     SimulationError,
 )
+from longvil.predictions import PredictionUnreadable, prediction_blocks
 from longvil.program.compile import interpret_prefix
 from longvil.program.dsl import Call, GetPos, MoveTo, join_blocks, parse_prefix
 from longvil.robot import PhysicalState, Robot, RobotFailure, look_ahead, robot_problems
 from longvil.sim._pybullet import pb
 from longvil.sim.panda import Panda, Touch
 from longvil.sim.scene import build_scene
+from longvil.tasks import TaskSample, read_task_json, validate_task
 from longvil.world.strict import (
     POSITION_TOLERANCE,
     StrictWorld,
@@ -451,8 +452,6 @@ def read_program(path: str | Path) -> str:
     :class:`~longvil.errors.DatasetError`; a program that does not parse is *not* an error here
     (the run reports it).
     """
-    from longvil.bench.metrics import PredictionUnreadable, prediction_blocks
-
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

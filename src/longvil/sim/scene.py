@@ -18,7 +18,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from longvil.bench.dataset import TaskSample
 from longvil.sim._pybullet import pb
 from longvil.sim.catalog import (
     TABLE_CENTRE,
@@ -30,6 +29,7 @@ from longvil.sim.catalog import (
 )
 from longvil.sim.meshes import Mesh
 from longvil.sim.shapes import Collider, body_model, bowl_wall_orientations, drawer_model
+from longvil.tasks import TaskSample
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

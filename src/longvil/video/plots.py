@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from longvil.video.keyframes import KeyframeResult
+from longvil.video.keyframe_types import KeyframeResult
 
 TILE_WIDTH = 320
 _KEY_BGR = (60, 60, 200)  # red band: keyframe from the speed minima

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from longvil.errors import ConfigError, VideoError
-from longvil.video.hands import HandTrack, HandTracks, frames_with_any_hand
+from longvil.video.hand_tracks import HandTrack, HandTracks, frames_with_any_hand
 from longvil.video.io import VideoReader, resize_max_side
 
 log = logging.getLogger(__name__)

@@ -19,13 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from longvil import __version__
 from longvil.bench.dataset import find_task_files
 from longvil.bench.synth.sampler import DEFAULT_MAX_ACTIONS, SynthTask, sample_benchmark
 from longvil.bench.synth.stats import distribution
 from longvil.bench.synth.writer import dumps, dwell_name, task_dir, video_name, write_task
 from longvil.errors import ConfigError
 from longvil.io_utils import atomic_write_text
+from longvil.version import __version__
 
 log = logging.getLogger(__name__)
 

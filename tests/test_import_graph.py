@@ -1,0 +1,245 @@
+"""The shape of the package, checked on its source with :mod:`ast` (nothing is imported).
+
+Every ``import`` of a ``longvil`` module — at module level *and* inside functions, since a reader
+meets both — is an edge of the graph.  The graph has no cycle, the simulator does not reach up
+into the benchmark, the shared harness stays below the methods that use it, and no module or
+class grows past the size a reader can hold.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib.util
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+_SPEC = importlib.util.find_spec("longvil")  # found, not imported
+assert _SPEC is not None and _SPEC.origin is not None
+PACKAGE = Path(_SPEC.origin).resolve().parent
+MAX_MODULE_LINES = 800
+MAX_CLASS_LINES = 400
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+MODULES = _modules()
+
+
+def _resolve(name: str) -> str | None:
+    """The module an imported name lives in: ``name`` itself, else its longest module prefix."""
+    while name:
+        if name in MODULES:
+            return name
+        name = name.rpartition(".")[0]
+    return None
+
+
+def _imports(module: str, path: Path) -> Iterator[tuple[str, int]]:
+    """``(imported longvil module, line)`` for every import statement anywhere in the file."""
+    is_package = path.name == "__init__.py"
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                target = _resolve(alias.name)
+                if target is not None:
+                    yield target, node.lineno
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")
+                if not is_package:
+                    base = base[:-1]
+                base = base[: len(base) - (node.level - 1)]
+                source = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                source = node.module or ""
+            if source != "longvil" and not source.startswith("longvil."):
+                continue
+            for alias in node.names:
+                # ``from longvil.agent import frames`` imports the submodule; else the package
+                target = _resolve(f"{source}.{alias.name}") or _resolve(source)
+                if target is not None:
+                    yield target, node.lineno
+
+
+def _graph() -> dict[str, dict[str, int]]:
+    """module → {imported module: first line}, self-imports left out."""
+    graph: dict[str, dict[str, int]] = {}
+    for module, path in MODULES.items():
+        edges: dict[str, int] = {}
+        for target, line in _imports(module, path):
+            if target != module:
+                edges.setdefault(target, line)
+        graph[module] = edges
+    return graph
+
+
+GRAPH = _graph()
+
+
+def _cycles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    on_stack: set[str] = set()
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def _a_cycle(component: list[str], graph: dict[str, dict[str, int]]) -> list[str]:
+    """One concrete cycle through ``component``'s first module (breadth-first, shortest)."""
+    members = set(component)
+    start = component[0]
+    paths: dict[str, list[str]] = {start: [start]}
+    queue = [start]
+    while queue:
+        v = queue.pop(0)
+        for w in sorted(graph[v]):
+            if w == start:
+                return [*paths[v], start]
+            if w in members and w not in paths:
+                paths[w] = [*paths[v], w]
+                queue.append(w)
+    return component
+
+
+def _describe(cycle: list[str], graph: dict[str, dict[str, int]]) -> str:
+    hops = [f"{a} (line {graph[a][b]})" for a, b in zip(cycle, cycle[1:], strict=False)]
+    return " -> ".join([*hops, cycle[-1]])
+
+
+def _edges_into(prefix_from: str, prefixes_to: tuple[str, ...]) -> list[str]:
+    bad = []
+    for module, edges in sorted(GRAPH.items()):
+        if not (module == prefix_from or module.startswith(prefix_from + ".")):
+            continue
+        for target, line in sorted(edges.items()):
+            if any(target == p or target.startswith(p + ".") for p in prefixes_to):
+                bad.append(f"{module} (line {line}) imports {target}")
+    return bad
+
+
+def test_the_graph_sees_known_edges() -> None:
+    """The walker itself: module-level, function-level and relative imports are all edges."""
+    assert "longvil.program.dsl" in GRAPH["longvil.program.compile"]
+    assert "longvil.bench.dataset" in GRAPH["longvil.demo"]
+    assert len(GRAPH) > 100
+
+
+def test_no_import_cycle() -> None:
+    cycles = [_describe(_a_cycle(c, GRAPH), GRAPH) for c in _cycles(GRAPH)]
+    assert not cycles, "import cycles:\n" + "\n".join(cycles)
+
+
+def test_a_cycle_is_found_and_printed() -> None:
+    """The cycle finder on a made-up graph: a → b → c → a is reported with its lines."""
+    graph = {"a": {"b": 3}, "b": {"c": 5}, "c": {"a": 7}, "d": {"a": 1}}
+    (component,) = _cycles(graph)
+    assert component == ["a", "b", "c"]
+    assert _describe(_a_cycle(component, graph), graph) == (
+        "a (line 3) -> b (line 5) -> c (line 7) -> a"
+    )
+
+
+def test_sim_does_not_import_bench() -> None:
+    """The simulator reads tasks and predictions from :mod:`longvil.tasks` /
+    :mod:`longvil.predictions`, never from the benchmark above it."""
+    bad = _edges_into("longvil.sim", ("longvil.bench",))
+    assert not bad, "\n".join(bad)
+
+
+def test_harness_is_below_the_methods() -> None:
+    bad = _edges_into("longvil.harness", ("longvil.agent", "longvil.baselines", "longvil.perception"))
+    assert not bad, "\n".join(bad)
+
+
+def test_the_kernel_is_pure() -> None:
+    """``domain``, ``program/`` and ``world/`` import nothing of longvil's but each other and
+    the error types."""
+    kernel = ("longvil.domain", "longvil.program", "longvil.world", "longvil.errors")
+    bad = []
+    for prefix in ("longvil.domain", "longvil.program", "longvil.world"):
+        for module, edges in GRAPH.items():
+            if module == prefix or module.startswith(prefix + "."):
+                bad += [
+                    f"{module} (line {line}) imports {t}"
+                    for t, line in sorted(edges.items())
+                    if not any(t == k or t.startswith(k + ".") for k in kernel)
+                ]
+    assert not bad, "\n".join(sorted(bad))
+
+
+def _oversized() -> list[str]:
+    found = []
+    for module, path in MODULES.items():
+        text = path.read_text(encoding="utf-8")
+        lines = len(text.splitlines())
+        if lines > MAX_MODULE_LINES:
+            found.append(f"{module}: {lines} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ClassDef) and node.end_lineno is not None:
+                size = node.end_lineno - node.lineno + 1
+                if size > MAX_CLASS_LINES:
+                    found.append(f"{module}.{node.name}: {size} lines")
+    return sorted(found)
+
+
+#: being split by their owners this round (k-core: cli.py, agent/pipeline.py; i-track:
+#: perception/tracking.py); the lead makes the test strict once they are
+KNOWN_OVERSIZED = (
+    "longvil.agent.pipeline",
+    "longvil.cli",
+    "longvil.perception.tracking",
+)
+
+
+@pytest.mark.xfail(
+    strict=False, reason=f"modules being split this round: {', '.join(KNOWN_OVERSIZED)}"
+)
+def test_no_module_or_class_too_big() -> None:
+    found = _oversized()
+    assert not found, (
+        f"over {MAX_MODULE_LINES} lines per module / {MAX_CLASS_LINES} per class:\n"
+        + "\n".join(found)
+    )
+
+
+def test_only_the_known_modules_are_too_big() -> None:
+    """While the size rule is not strict, at least no *new* module or class outgrows it."""
+    new = [f for f in _oversized() if not f.startswith(KNOWN_OVERSIZED)]
+    assert not new, "\n".join(new)
