@@ -2,7 +2,7 @@
 
 Every parser takes the reply text (and the JSON the backend extracted, if any) plus the object
 list, and returns typed values.  Object mentions are normalised to the object list by
-:func:`resolve_mention` (``"the green cuboid"``, ``"purple triangular prism"`` →
+:func:`longvil.names.resolve_mention` (``"the green cuboid"``, ``"purple triangular prism"`` →
 ``purple triangularprism``; a unique colour/shape match such as ``"the green block"`` → ``green
 cuboid``); a mention that matches nothing, or more than one object, is **rejected** — the step
 carries the problem and never reaches a program.
@@ -20,99 +20,27 @@ import ast
 import itertools
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
-from enum import StrEnum
+from dataclasses import dataclass
 from typing import Any
 
+from longvil.agent.roles import Label as Label
+from longvil.agent.roles import ParsedStep as ParsedStep
 from longvil.domain import (
-    CATALOG,
     Action,
     ObjectKind,
     PlanStep,
     Relation,
-    canonical_name,
     find_relation_phrase,
     object_kind,
     parse_relation,
-    resolve_object,
 )
 from longvil.errors import ModelReplyError
+from longvil.names import resolve_mention as resolve_mention
+from longvil.names import unknown_object
 from longvil.vlm.base import extract_json
 
 # --------------------------------------------------------------------------------------------
-# Object mentions
-
-_ARTICLES = {"the", "a", "an", "this", "that", "its"}
-_GENERIC: dict[ObjectKind, set[str]] = {
-    ObjectKind.BLOCK: {"block", "object", "item", "piece", "shape", "toy", "thing", "one"},
-    ObjectKind.CONTAINER: {"container", "object", "item", "thing", "one"},
-    ObjectKind.VEGETABLE: {"vegetable", "fruit", "object", "item", "thing", "one", "toy"},
-    ObjectKind.DRAWER: {"drawer", "object", "cabinet", "one"},
-}
-
-
-def _words(text: str) -> list[str]:
-    out = []
-    for w in re.split(r"[^0-9a-z]+", text.lower()):
-        if not w or w in _ARTICLES:
-            continue
-        if len(w) > 3 and w.endswith("s") and not w.endswith("ss"):
-            w = w[:-1]
-        out.append(w)
-    return out
-
-
-def _vocabulary(name: str) -> set[str]:
-    words = set(_words(name))
-    entry = CATALOG.get(canonical_name(name))
-    if entry is not None:
-        words.add(entry.color)
-        words |= set(_words(entry.shape))
-    return words
-
-
-def resolve_mention(text: str, object_list: Sequence[str]) -> str | None:
-    """A name of ``object_list`` for a mention, or ``None`` (never a guess).
-
-    First :func:`longvil.domain.resolve_object` (spelling, spacing, articles, plurals); then a
-    unique match by words: every word of the mention is one of the object's own words, its colour
-    or shape words, or a generic noun for its kind (``block``, ``object``, ``container`` …), and at
-    least one is not generic.  ``"the green block"`` → ``green cuboid`` when it is the only green
-    object; ``"the blue block"`` with a ``blue box`` and a ``blue hexagonalprism`` → the prism
-    (a box is not a block); ``"the red one"`` with two red objects → ``None``.
-    """
-    direct = resolve_object(text, object_list)
-    if direct is not None:
-        return direct
-    words = _words(text)
-    if not words or len(words) > 6:
-        return None
-    matches = []
-    for name in object_list:
-        vocab = _vocabulary(name)
-        generic = _GENERIC[object_kind(name)]
-        if all(w in vocab or w in generic for w in words) and any(w in vocab for w in words):
-            # a generic noun of another kind rules the object out ("blue block" is not a box)
-            matches.append(name)
-    return matches[0] if len(matches) == 1 else None
-
-
-# --------------------------------------------------------------------------------------------
 # Plan steps
-
-
-@dataclass(frozen=True)
-class ParsedStep:
-    """A step read from a reply: ``step`` is ``None`` when the reply's action was rejected."""
-
-    source: str
-    step: PlanStep | None
-    problems: tuple[str, ...] = ()
-    mentions: Mapping[str, str] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return self.step is not None
 
 
 _LIST_MARKER_RE = re.compile(
@@ -209,10 +137,10 @@ def parse_action_sentence(text: str, object_list: Sequence[str]) -> ParsedStep |
         problems = [problem] if problem else []
         obj = resolve_mention(obj_text, object_list)
         if obj is None:
-            problems.append(_unknown(obj_text, object_list))
+            problems.append(unknown_object(obj_text, object_list))
         ref = resolve_mention(ref_text, object_list) if ref_text else None
         if rel is not None and ref is None:
-            problems.append(_unknown(ref_text or "(nothing)", object_list))
+            problems.append(unknown_object(ref_text or "(nothing)", object_list))
         if obj is not None and ref is not None and obj == ref:
             problems.append(f"{obj!r} is placed relative to itself")
         mentions = {k: v for k, v in ((obj_text, obj), (ref_text, ref)) if v is not None and k}
@@ -237,10 +165,6 @@ def parse_action_sentence(text: str, object_list: Sequence[str]) -> ParsedStep |
             text.strip(), PlanStep.single(action, frames, reason), (), {drawer_text: drawers[0]}
         )
     return None
-
-
-def _unknown(mention: str, object_list: Sequence[str]) -> str:
-    return f"{mention!r} is not an object of this scene (objects: {', '.join(object_list)})"
 
 
 def candidate_lines(text: str) -> list[str]:
@@ -363,10 +287,10 @@ def parse_action_item(item: Any, object_list: Sequence[str]) -> ParsedStep:
     problems: list[str] = []
     obj = resolve_mention(str(obj_text), object_list) if obj_text is not None else None
     if obj is None:
-        problems.append(_unknown(str(obj_text or "(nothing)"), object_list))
+        problems.append(unknown_object(str(obj_text or "(nothing)"), object_list))
     ref = resolve_mention(str(ref_text), object_list) if ref_text is not None else None
     if ref is None:
-        problems.append(_unknown(str(ref_text or "(nothing)"), object_list))
+        problems.append(unknown_object(str(ref_text or "(nothing)"), object_list))
     rel: Relation | None = None
     try:
         rel = parse_relation(str(rel_text)) if rel_text is not None else None
@@ -428,12 +352,6 @@ def parse_plan(
 
 # --------------------------------------------------------------------------------------------
 # Verification replies
-
-
-class Label(StrEnum):
-    YES = "yes"
-    NO = "no"
-    UNCLEAR = "unclear"
 
 
 @dataclass(frozen=True)
@@ -566,9 +484,9 @@ def parse_spatial_sentence(sentence: str, object_list: Sequence[str]) -> Spatial
     ref = resolve_mention(ref_text, object_list)
     problems = []
     if subj is None:
-        problems.append(_unknown(m.group("subj"), object_list))
+        problems.append(unknown_object(m.group("subj"), object_list))
     if ref is None:
-        problems.append(_unknown(ref_text, object_list))
+        problems.append(unknown_object(ref_text, object_list))
     return SpatialReply(rel, subj, ref, sentence.strip(), tuple(problems))
 
 
@@ -596,9 +514,9 @@ def _spatial_item(item: Mapping[str, Any], object_list: Sequence[str]) -> Spatia
     if rel is None:
         problems.append(f"unknown relation {_field(item, 'relation', 'spatial_relation')!r}")
     if subj_text is not None and subj is None:
-        problems.append(_unknown(str(subj_text), object_list))
+        problems.append(unknown_object(str(subj_text), object_list))
     if ref_text is not None and ref is None:
-        problems.append(_unknown(str(ref_text), object_list))
+        problems.append(unknown_object(str(ref_text), object_list))
     sentence = str(_field(item, "sentence", "explanation") or "")
     return SpatialReply(rel, subj, ref, sentence, tuple(problems))
 

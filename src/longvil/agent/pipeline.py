@@ -41,7 +41,6 @@ from longvil.agent.frames import (
 )
 from longvil.agent.keyframe_files import pack_files, unpack_files
 from longvil.agent.outputs import ImitationResult, write_outputs
-from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.pictures import KeptFrames, keyframe_sheet
 from longvil.agent.records import (
     CorrectionRecord,
@@ -51,6 +50,7 @@ from longvil.agent.records import (
     TemporalRecord,
     Trace,
 )
+from longvil.agent.roles import Label, ParsedStep
 from longvil.agent.run_state import RunState
 from longvil.agent.steps import CallBudget, SharedFrames, segment_of, step_changes
 from longvil.agent.tools import (

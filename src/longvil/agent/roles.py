@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -17,7 +18,6 @@ import numpy.typing as npt
 from pydantic import BaseModel, Field
 
 from longvil.agent.frames import FrameSource, Keyframes
-from longvil.agent.parse import Label, ParsedStep
 from longvil.domain import Op, PlanStep, Relation
 from longvil.vlm.base import VLMReply, VLMRequest
 
@@ -33,6 +33,28 @@ class Scene:
     frames: FrameSource
     objects: tuple[str, ...]
     video: str = ""
+
+
+class Label(StrEnum):
+    """A verification's answer."""
+
+    YES = "yes"
+    NO = "no"
+    UNCLEAR = "unclear"
+
+
+@dataclass(frozen=True)
+class ParsedStep:
+    """A step read from a reply: ``step`` is ``None`` when the reply's action was rejected."""
+
+    source: str
+    step: PlanStep | None
+    problems: tuple[str, ...] = ()
+    mentions: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.step is not None
 
 
 class CallInfo(BaseModel):

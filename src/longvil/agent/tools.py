@@ -40,7 +40,6 @@ listing the valid ones.
 from __future__ import annotations
 
 from longvil.agent.code_roles import CompilerCode, StaticCodeVerify
-from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.registry import (
     ENTRY_POINT_GROUP,
     PLUGIN_MODULES,
@@ -65,6 +64,8 @@ from longvil.agent.roles import (
     GetPlan,
     KeyframeRequest,
     KeyframeSelection,
+    Label,
+    ParsedStep,
     PlanCorrection,
     PlanFlag,
     PlanProposal,

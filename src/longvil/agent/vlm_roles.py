@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 from longvil.agent import parse
-from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.prompting import render
 from longvil.agent.registry import REGISTRY, BackendContext, Registry, RoleFactory
 from longvil.agent.roles import (
@@ -19,6 +18,8 @@ from longvil.agent.roles import (
     CodeResult,
     CodeVerifyResult,
     Evidence,
+    Label,
+    ParsedStep,
     PlanCorrection,
     PlanFlag,
     PlanProposal,

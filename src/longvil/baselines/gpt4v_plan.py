@@ -31,8 +31,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from longvil.agent.parse import resolve_mention
 from longvil.domain import Action, ObjectKind, PlanStep, Relation, is_container, object_kind
+from longvil.names import resolve_mention, resolve_tail
 from longvil.vlm.base import extract_json
 
 ACTIONS = ("Grab", "MoveHand", "Release", "PickUp", "Put", "SlideOpen", "RotateOpen")
@@ -128,18 +128,6 @@ class MappedPlan:
     log: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _destination(text: str, objects: Sequence[str]) -> str | None:
-    """The object a MoveHand destination names (``"above the blue box"`` → ``blue box``,
-    ``"left of the red cylinder"`` → ``red cylinder``): the longest tail of its words that is an
-    object of the list (the words before it — the direction — are not used)."""
-    words = text.strip().strip("<>").split()
-    for k in range(len(words)):
-        found = resolve_mention(" ".join(words[k:]), objects)
-        if found is not None:
-            return found
-    return None
-
-
 def _relation_for(ref: str) -> Relation:
     return Relation.INTO if is_container(ref) else Relation.TOP
 
@@ -225,7 +213,7 @@ def map_task_sequence(seq: Sequence[str], objects: Sequence[str]) -> MappedPlan:
                 note(k, entry, "nothing held")
                 continue
             if placed is None and not holding.startswith("?"):
-                ref = _destination(last_move, objects)
+                ref = resolve_tail(last_move, objects)
                 if ref is not None and ref != holding:
                     out.steps.append(
                         PlanStep.pick_place(holding, ref, _relation_for(ref), (), entry)

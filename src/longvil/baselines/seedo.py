@@ -44,6 +44,7 @@ from longvil.config import PipelineConfig
 from longvil.domain import PlanStep
 from longvil.errors import ConfigError
 from longvil.methods import MethodRun
+from longvil.names import resolve_mention
 from longvil.vlm.base import VLM, ImagePart
 
 log = logging.getLogger(__name__)
@@ -234,8 +235,6 @@ class SeeDoMethod:
     ) -> tuple[StepOutcome, PlanStep | None]:
         """The step of one pick/drop pair: the relation answer's names win (the prompt lets the
         model correct the picked object), the earlier answers fill in what it leaves out."""
-        from longvil.agent.parse import resolve_mention
-
         drop = drop_reply(relation_text, s.objects)
         obj = drop.obj or (resolve_mention(picked_text, s.objects) if picked_text else None)
         ref = drop.reference or (

@@ -1,6 +1,6 @@
 """Reading SeeDo's free-text answers: ``Objects: a, b``, ``Object Picked: x``,
 ``Reference Object: y``, ``Drop x to the left of the y``.  Names are resolved against the object
-list by :func:`longvil.agent.parse.resolve_mention`; a name that matches none is never guessed."""
+list by :func:`longvil.names.resolve_mention`; a name that matches none is never guessed."""
 
 from __future__ import annotations
 
@@ -8,16 +8,9 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from longvil.agent.parse import resolve_mention
 from longvil.domain import Relation, find_relation_phrase
-
-_ID_RE = re.compile(r"\(\s*id\s*[:#]?\s*\d+\s*\)|\bid\s*[:#]\s*\d+\b", re.I)
-
-
-def clean_name(text: str) -> str:
-    """A mention without ID annotations, quotes, markdown or trailing punctuation."""
-    t = _ID_RE.sub(" ", text.replace("**", "").replace("`", ""))
-    return " ".join(t.strip().strip("\"'“”").strip().rstrip(".;:,!").split())
+from longvil.names import clean_name as clean_name
+from longvil.names import resolve_mention
 
 
 def labelled_value(text: str, label: str) -> str | None:

@@ -33,12 +33,13 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.registry import REGISTRY
 from longvil.agent.roles import (
     Evidence,
     KeyframeRequest,
     KeyframeSelection,
+    Label,
+    ParsedStep,
     PlanCorrection,
     PlanFlag,
     PlanProposal,
