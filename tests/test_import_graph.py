@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import itertools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -139,7 +140,7 @@ def _a_cycle(component: list[str], graph: dict[str, dict[str, int]]) -> list[str
 
 
 def _describe(cycle: list[str], graph: dict[str, dict[str, int]]) -> str:
-    hops = [f"{a} (line {graph[a][b]})" for a, b in zip(cycle, cycle[1:], strict=False)]
+    hops = [f"{a} (line {graph[a][b]})" for a, b in itertools.pairwise(cycle)]
     return " -> ".join([*hops, cycle[-1]])
 
 
@@ -184,7 +185,9 @@ def test_sim_does_not_import_bench() -> None:
 
 
 def test_harness_is_below_the_methods() -> None:
-    bad = _edges_into("longvil.harness", ("longvil.agent", "longvil.baselines", "longvil.perception"))
+    bad = _edges_into(
+        "longvil.harness", ("longvil.agent", "longvil.baselines", "longvil.perception")
+    )
     assert not bad, "\n".join(bad)
 
 

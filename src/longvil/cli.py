@@ -563,17 +563,9 @@ def _print_imitation(res: ImitationResult) -> None:
 
 def _write_run_report(out: Path, task_path: Path | None, location: Path | None = None) -> Path:
     """The run's report.html; with --task, after the run, it also shows the ground-truth diff."""
-    from longvil.bench.dataset import load_task
-    from longvil.bench.run_report import write_run_report
-    from longvil.errors import DatasetError
+    from longvil.harness.report import write_report
 
-    task = None
-    if task_path is not None:
-        try:
-            task = load_task(task_path)
-        except DatasetError:  # a sample reduced to its object list: no ground truth to show
-            task = None
-    return write_run_report(out, task, location=location)
+    return write_report(out, task_path, location=location)
 
 
 def _run_method(

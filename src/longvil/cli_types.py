@@ -117,6 +117,15 @@ temperature = float_in(0.0, 2.0)
 delta_s = float_in(0.0, 3600.0, open_low=True)
 
 
+def conditions(text: str) -> tuple[str, ...]:
+    """``--condition``: clean, complex or all (both)."""
+    if text == "all":
+        return ("clean", "complex")
+    if text in ("clean", "complex"):
+        return (text,)
+    raise argparse.ArgumentTypeError(f"condition must be clean, complex or all, not {text!r}")
+
+
 def levels(text: str) -> list[int]:
     """``--levels``: a comma-separated list of the benchmark's levels 1, 2, 3."""
     parts = [t for t in text.split(",") if t.strip()]
@@ -128,12 +137,3 @@ def levels(text: str) -> list[int]:
     if unknown:
         raise argparse.ArgumentTypeError(f"unknown level {unknown[0]} (levels are 1, 2, 3)")
     return out
-
-
-def conditions(text: str) -> tuple[str, ...]:
-    """``--condition``: ``clean``, ``complex`` or ``all`` (both)."""
-    if text == "all":
-        return ("clean", "complex")
-    if text in ("clean", "complex"):
-        return (text,)
-    raise argparse.ArgumentTypeError(f"condition must be clean, complex or all, not {text!r}")

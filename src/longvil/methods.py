@@ -124,10 +124,10 @@ class MethodSample:
             Path(video), list(sample.task.object_list), out_dir
         )
         # Only now, with the method's outputs written, does the ground truth enter: the report.
-        from longvil.bench.run_report import write_run_report
         from longvil.bench.runner import published_folder
+        from longvil.harness.report import write_report
 
-        write_run_report(
+        write_report(
             out_dir,
             sample.task,
             title=getattr(sample, "key", None),

@@ -5,38 +5,26 @@ the parameters and returns :class:`Keyframes`.  The default, :func:`extract_with
 hand-speed method of :mod:`longvil.video.keyframes`; :func:`given_keyframes` uses frame numbers
 the caller supplies (``--keyframes``: a list, or a ``keyframes.json`` written before).
 
-:class:`FrameSource` is what the roles read pixels from; :func:`open_frames` opens one with
-:func:`longvil.video.io.open_video`.
+Frame access itself (:class:`FrameSource`, :func:`open_frames`, :func:`video_fingerprint`) is the
+harness's, :mod:`longvil.harness.frames`, re-exported here.
 """
 
 from __future__ import annotations
 
-import hashlib
-import importlib
-import json
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Literal, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol
 
-import numpy as np
-import numpy.typing as npt
 from pydantic import BaseModel, Field
 
-from longvil.errors import ConfigError, VideoError
-
-
-@runtime_checkable
-class FrameSource(Protocol):
-    """Random access to a video's RGB frames (``longvil.video.io.VideoReader`` is one)."""
-
-    @property
-    def fps(self) -> float: ...
-
-    @property
-    def frame_count(self) -> int: ...
-
-    def read(self, index: int) -> npt.NDArray[np.uint8]: ...
+from longvil.errors import ConfigError
+from longvil.harness.frames import FrameSource as FrameSource
+from longvil.harness.frames import file_sha256 as file_sha256
+from longvil.harness.frames import open_frames as open_frames
+from longvil.harness.frames import video_fingerprint as video_fingerprint
+from longvil.jsonio import JsonInputError, read_json
+from longvil.video.keyframes import KeyframeParams, extract_keyframes, write_keyframe_outputs
 
 
 class Keyframes(BaseModel):
@@ -98,23 +86,17 @@ def extract_with_hands(
     progress: bool = False,
 ) -> Keyframes:
     """Keyframes from hand speed (:func:`longvil.video.keyframes.extract_keyframes`); with
-    ``out_dir``, also its ``keyframes.json``, speed plot and contact sheet."""
-    try:
-        kf = importlib.import_module("longvil.video.keyframes")
-    except ImportError as exc:
-        raise ConfigError(
-            f"keyframe extraction is not available ({exc}); give the keyframes with --keyframes"
-        ) from None
-    params = kf.KeyframeParams(
+    ``out_dir``, also its ``keyframes.json``, speed plot and contact sheet.  Reading the video
+    needs the ``video`` extra; without it the error names it."""
+    params = KeyframeParams(
         completion="paper" if completion else "none",
         delta_frames=delta_frames,
         condition=condition,
     )
-    result = kf.extract_keyframes(str(video), hands=hands, params=params, progress=progress)
+    result = extract_keyframes(str(video), hands=hands, params=params, progress=progress)
     if out_dir is not None:
-        io = importlib.import_module("longvil.video.io")
-        with io.open_video(str(video)) as reader:
-            kf.write_keyframe_outputs(result, reader, out_dir)
+        with open_frames(video) as reader:
+            write_keyframe_outputs(result, reader, out_dir)
     return Keyframes(
         fps=float(result.fps),
         frame_count=int(result.frame_count),
@@ -147,11 +129,11 @@ def read_keyframes_arg(text: str) -> tuple[list[int], list[int] | None]:
         return [int(t) for t in text.split(",")], None
     path = Path(text)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = read_json(path)
     except OSError as exc:
         raise ConfigError(f"--keyframes {text}: cannot read ({exc.strerror or exc})") from None
-    except ValueError:
-        raise ConfigError(f"--keyframes {text}: not JSON") from None
+    except JsonInputError as exc:
+        raise ConfigError(f"--keyframes {text}: not JSON ({exc.reason})") from None
     if isinstance(data, list):
         return [int(x) for x in data], None
     if isinstance(data, dict):
@@ -167,85 +149,3 @@ def read_keyframes_arg(text: str) -> tuple[list[int], list[int] | None]:
                 [int(x) for x in final] if isinstance(final, list) else None
             )
     raise ConfigError(f"--keyframes {text}: expected a list of frame numbers or a keyframes.json")
-
-
-def video_fingerprint(path: Path) -> str:
-    """SHA-256 of a video file, or of a folder of frames (names and contents)."""
-    if path.is_dir():
-        h = hashlib.sha256()
-        for f in sorted(p for p in path.iterdir() if p.is_file()):
-            h.update(f.name.encode("utf-8") + b"\0" + file_sha256(f).encode("ascii"))
-        return h.hexdigest()
-    return file_sha256(path)
-
-
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    try:
-        with path.open("rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                h.update(chunk)
-    except OSError as exc:
-        raise VideoError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    return h.hexdigest()
-
-
-def open_frames(video: Path) -> Any:
-    """Open a video for random frame access (:func:`longvil.video.io.open_video`)."""
-    if not video.exists():
-        raise VideoError(f"{video}: no such video file")
-    try:
-        io = importlib.import_module("longvil.video.io")
-    except ImportError:
-        return _Cv2Frames(video)
-    return io.open_video(str(video))
-
-
-class _Cv2Frames:
-    """A minimal OpenCV reader, used only where :mod:`longvil.video.io` is not installed."""
-
-    def __init__(self, path: Path) -> None:
-        import cv2
-
-        self._cv2 = cv2
-        self._cap = cv2.VideoCapture(str(path))
-        if not self._cap.isOpened():
-            raise VideoError(f"{path}: not a readable video")
-        self._fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 30.0)
-        self._count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
-        if self._count <= 0:
-            raise VideoError(f"{path}: the video has no frames")
-        self._path = path
-        self._next = 0  # the frame the next read() returns without seeking
-
-    @property
-    def fps(self) -> float:
-        return self._fps
-
-    @property
-    def frame_count(self) -> int:
-        return self._count
-
-    def read(self, index: int) -> npt.NDArray[np.uint8]:
-        if not 0 <= index < self._count:
-            raise VideoError(f"{self._path}: frame {index} is outside 0..{self._count - 1}")
-        if not self._next <= index <= self._next + 90:  # decoding forward beats seeking
-            self._cap.set(self._cv2.CAP_PROP_POS_FRAMES, index)
-            self._next = index
-        while self._next < index:
-            self._cap.grab()
-            self._next += 1
-        ok, bgr = self._cap.read()
-        self._next = index + 1
-        if not ok or bgr is None:
-            raise VideoError(f"{self._path}: cannot decode frame {index}")
-        return np.ascontiguousarray(bgr[:, :, ::-1])
-
-    def close(self) -> None:
-        self._cap.release()
-
-    def __enter__(self) -> _Cv2Frames:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from longvil.agent.records import PlanDocument, Trace
-from longvil.io_utils import atomic_write_bytes, atomic_write_json, atomic_write_text
+from longvil.harness.outputs import write_run_files
 from longvil.program.dsl import comment, parse_prefix
 
 
@@ -46,19 +46,16 @@ class ImitationResult:
 
 def write_outputs(res: ImitationResult, out_dir: Path) -> dict[str, Path]:
     """Write ``Result.json``, ``plan.json``, ``program.py``, ``trace.json`` and ``keyframes.png``
-    (the frames the planner saw) into ``out_dir``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {
-        "result": out_dir / "Result.json",
-        "plan": out_dir / "plan.json",
-        "program": out_dir / "program.py",
-        "trace": out_dir / "trace.json",
-    }
-    atomic_write_json(paths["result"], res.result)
-    atomic_write_json(paths["plan"], res.plan.model_dump(mode="json"))
-    atomic_write_text(paths["program"], res.program_text())
-    atomic_write_json(paths["trace"], res.trace.model_dump(mode="json"))
-    if res.keyframes_png is not None:
-        paths["keyframes_png"] = out_dir / "keyframes.png"
-        atomic_write_bytes(paths["keyframes_png"], res.keyframes_png())
+    (the frames the planner saw) into ``out_dir`` (:func:`longvil.harness.outputs.write_run_files`)."""
+    pictures = {} if res.keyframes_png is None else {"keyframes.png": res.keyframes_png}
+    paths = write_run_files(
+        out_dir,
+        result=res.result,
+        plan=res.plan,
+        program=res.program_text(),
+        trace=res.trace,
+        pictures=pictures,
+    )
+    if "keyframes.png" in paths:
+        paths["keyframes_png"] = paths.pop("keyframes.png")
     return {**paths, **res.keyframe_outputs}

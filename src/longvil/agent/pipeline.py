@@ -29,15 +29,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 from longvil.agent.frames import (
-    FrameSource,
     KeyframeExtractor,
     KeyframeOrigin,
     Keyframes,
     condition_of,
     extract_with_hands,
     given_keyframes,
-    open_frames,
-    video_fingerprint,
 )
 from longvil.agent.keyframe_files import pack_files, unpack_files
 from longvil.agent.outputs import ImitationResult, write_outputs
@@ -52,7 +49,7 @@ from longvil.agent.records import (
 )
 from longvil.agent.roles import Label, ParsedStep
 from longvil.agent.run_state import RunState
-from longvil.agent.steps import CallBudget, SharedFrames, segment_of, step_changes
+from longvil.agent.steps import CallBudget, segment_of, step_changes
 from longvil.agent.tools import (
     REGISTRY,
     BackendContext,
@@ -72,14 +69,20 @@ from longvil.agent.tools import (
     TemporalItem,
     TemporalResult,
     TemporalVerdict,
-    build_vlm,
     is_pick_place,
 )
-from longvil.agent.vlm_roles import config_cache, open_vlm
 from longvil.config import PipelineConfig
-from longvil.domain import PlanStep, canonical_name
+from longvil.domain import PlanStep
 from longvil.errors import ConfigError, LongvilError, ModelReplyError
-from longvil.io_utils import atomic_write_json
+from longvil.harness.frames import (
+    FrameSource,
+    SharedFrames,
+    check_objects,
+    open_frames,
+    video_fingerprint,
+)
+from longvil.harness.models import build_vlm, config_cache, open_vlm
+from longvil.harness.outputs import write_run_files
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
 from longvil.progress import progress_scope
@@ -848,20 +851,6 @@ class Pipeline:
 # --------------------------------------------------------------------------------------------
 
 
-def check_objects(objects: Sequence[str]) -> tuple[str, ...]:
-    """The object list, stripped; an empty list or a name given twice is a :class:`ConfigError`."""
-    names = [str(o).strip() for o in objects if str(o).strip()]
-    if not names:
-        raise ConfigError('the object list is empty (give --objects "a,b,c" or --task SAMPLE.json)')
-    seen: dict[str, str] = {}
-    for n in names:
-        key = canonical_name(n)
-        if key in seen:
-            raise ConfigError(f"object {n!r} is listed twice")
-        seen[key] = n
-    return tuple(names)
-
-
 def _spatially_consistent(step: PlanStep, sv: SpatialVerdict) -> bool:
     acts = step.atomic()
     if sv.relation is None:
@@ -987,7 +976,7 @@ def imitate(
     except LongvilError:
         trace = pipe.last_trace
         if trace is not None:
-            atomic_write_json(out / "trace.json", trace.model_dump(mode="json"))
+            write_run_files(out, trace=trace)
         raise
     kf_dir = out / "keyframes"
     extracted = {p.stem: p for p in sorted(kf_dir.glob("*"))} if kf_dir.is_dir() else {}

@@ -1,8 +1,9 @@
 """What a run writes: ``trace.json`` (every tool call) and ``plan.json`` (the plan's history).
 
-Both are pydantic models.  A trace entry of a model call carries its role, backend, model,
-endpoint (a URL without credentials), request hash, latency, tokens, cost, whether the cache
-answered, the reply text, the verdict and what changed — so a ``trace.json`` is also a replay
+Both are pydantic models.  A trace entry of a model call carries its role, backend, the call's
+record (:class:`longvil.harness.records.CallRecord`: model, endpoint — a URL without
+credentials —, request hash, latency, tokens, cost, whether the cache answered, the reply text),
+the verdict and what changed — so a ``trace.json`` is also a replay
 transcript (``--backend replay --replay trace.json``).  No credential is ever part of either:
 both are :class:`~longvil.redact.RedactedModel` s, scrubbed of every registered secret (the API
 key, the base URL's password), URL credentials and key-shaped strings whenever they are dumped.
@@ -10,14 +11,14 @@ key, the base URL's password), URL credentials and key-shaped strings whenever t
 
 from __future__ import annotations
 
-from collections import Counter
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, SerializerFunctionWrapHandler, model_serializer
 
 from longvil.agent.frames import KeyframeOrigin, Keyframes
-from longvil.agent.tools import CallInfo, Evidence
+from longvil.agent.roles import CallInfo, Evidence
 from longvil.domain import PlanStep
+from longvil.harness.records import CallRecord, UsageSummary, call_fields, summarize_calls
 from longvil.redact import RedactedModel
 
 TRACE_VERSION = 1
@@ -26,6 +27,11 @@ Stage = Literal["G_plan", "R_plan", "G_code", "R_code"]
 
 
 class TraceEntry(BaseModel):
+    """One step of a run: a role's answer, with the model call it made (``call``), if any.
+
+    Written flat, as the published trace format has it: the call's fields (``model``,
+    ``request_hash``, ``reply``, ...) sit in the entry itself, ``null``/zero without a call."""
+
     seq: int
     stage: Stage
     role: str
@@ -35,33 +41,23 @@ class TraceEntry(BaseModel):
     changed: list[str] = Field(default_factory=list)
     summary: str = ""
     evidence: dict[str, Any] = Field(default_factory=dict)
-    # the model call, when the role made one
-    model: str | None = None
-    endpoint: str | None = None
-    request_hash: str | None = None
-    latency_s: float = 0.0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    cost_usd: float = 0.0
-    cached: bool = False
-    http_attempts: int = 0
-    images: list[str] = Field(default_factory=list)
-    reply: str | None = None
+    call: CallRecord | None = None
     error: str | None = None
 
     @property
     def is_call(self) -> bool:
-        return self.request_hash is not None
+        return self.call is not None
 
+    @property
+    def request_hash(self) -> str | None:
+        return self.call.request_hash if self.call is not None else None
 
-class UsageSummary(BaseModel):
-    calls: int = 0
-    cached_calls: int = 0
-    http_attempts: int = 0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    cost_usd: float = 0.0
-    calls_by_role: dict[str, int] = Field(default_factory=dict)
+    @model_serializer(mode="wrap")
+    def _flat(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        del data["call"]
+        error = data.pop("error")
+        return {**data, **call_fields(self.call), "error": error}
 
 
 class Budget(BaseModel):
@@ -111,35 +107,15 @@ class Trace(RedactedModel):
                 changed=list(changed or []),
                 summary=ev.summary,
                 evidence=dict(ev.data),
+                call=call,
                 error=error,
             )
-            if call is not None:
-                entry.model = call.model
-                entry.endpoint = call.endpoint
-                entry.request_hash = call.request_hash
-                entry.latency_s = call.latency_s
-                entry.prompt_tokens = call.prompt_tokens
-                entry.completion_tokens = call.completion_tokens
-                entry.cost_usd = call.cost_usd
-                entry.cached = call.cached
-                entry.http_attempts = call.http_attempts
-                entry.images = list(call.images)
-                entry.reply = call.reply
             self.entries.append(entry)
             made.append(entry)
         return made
 
     def summarize(self) -> UsageSummary:
-        calls = [e for e in self.entries if e.is_call]
-        self.usage = UsageSummary(
-            calls=len(calls),
-            cached_calls=sum(1 for e in calls if e.cached),
-            http_attempts=sum(e.http_attempts for e in calls),
-            prompt_tokens=sum(e.prompt_tokens for e in calls),
-            completion_tokens=sum(e.completion_tokens for e in calls),
-            cost_usd=round(sum(e.cost_usd for e in calls), 6),
-            calls_by_role=dict(Counter(e.role for e in calls)),
-        )
+        self.usage = summarize_calls((e.role, e.call) for e in self.entries if e.call is not None)
         return self.usage
 
 

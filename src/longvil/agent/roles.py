@@ -19,7 +19,7 @@ from pydantic import BaseModel, Field
 
 from longvil.agent.frames import FrameSource, Keyframes
 from longvil.domain import Op, PlanStep, Relation
-from longvil.vlm.base import VLMReply, VLMRequest
+from longvil.harness.records import CallRecord
 
 # --------------------------------------------------------------------------------------------
 # Shared inputs and outputs
@@ -57,38 +57,8 @@ class ParsedStep:
         return self.step is not None
 
 
-class CallInfo(BaseModel):
-    """One model call a role made."""
-
-    backend: str
-    model: str
-    endpoint: str
-    request_hash: str
-    latency_s: float = 0.0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    cost_usd: float = 0.0
-    cached: bool = False
-    http_attempts: int = 0
-    images: list[str] = Field(default_factory=list)
-    reply: str = ""
-
-    @staticmethod
-    def of(reply: VLMReply, request: VLMRequest, endpoint: str) -> CallInfo:
-        return CallInfo(
-            backend=reply.backend,
-            model=reply.model,
-            endpoint=endpoint,
-            request_hash=reply.request_hash,
-            latency_s=round(reply.latency_s, 4),
-            prompt_tokens=reply.usage.prompt_tokens,
-            completion_tokens=reply.usage.completion_tokens,
-            cost_usd=round(reply.cost_usd, 8),
-            cached=reply.cached,
-            http_attempts=reply.http_attempts,
-            images=[i.label or i.sha256[:12] for i in request.images],
-            reply=reply.text,
-        )
+#: one model call a role made (the harness's one call record)
+CallInfo = CallRecord
 
 
 class Evidence(BaseModel):

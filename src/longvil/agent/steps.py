@@ -3,52 +3,13 @@ what a correction changed, and the call budget."""
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from longvil.agent.roles import Evidence
 from longvil.domain import PlanStep
-
-
-class SharedFrames:
-    """A thread-safe, caching view of a frame source (roles read frames concurrently)."""
-
-    def __init__(self, inner: Any, capacity: int = 64) -> None:
-        self._inner = inner
-        self._lock = threading.Lock()
-        self._cache: OrderedDict[int, npt.NDArray[np.uint8]] = OrderedDict()
-        self._capacity = capacity
-
-    @property
-    def fps(self) -> float:
-        return float(self._inner.fps)
-
-    @property
-    def frame_count(self) -> int:
-        return int(self._inner.frame_count)
-
-    def read(self, index: int) -> npt.NDArray[np.uint8]:
-        with self._lock:
-            if index in self._cache:
-                self._cache.move_to_end(index)
-                return self._cache[index]
-            frame = np.asarray(self._inner.read(int(index)), dtype=np.uint8)
-            self._cache[index] = frame
-            if len(self._cache) > self._capacity:
-                self._cache.popitem(last=False)
-            return frame
-
-    def prefetch(self, indices: Sequence[int]) -> None:
-        """Decode ``indices`` in increasing order (a forward pass, not a seek per frame)."""
-        wanted = sorted({int(i) for i in indices})
-        self._capacity = max(self._capacity, len(wanted) + 16)
-        for i in wanted:
-            self.read(i)
+from longvil.harness.frames import SharedFrames as SharedFrames
 
 
 class CallBudget:

@@ -29,8 +29,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
-from longvil.agent.frames import FrameSource
 from longvil.errors import ConfigError
+from longvil.harness.frames import FrameSource
 
 
 @dataclass(frozen=True)

@@ -9,39 +9,33 @@ read from it — so a baseline's ``trace.json`` is also a replay transcript
 
 from __future__ import annotations
 
-from collections import Counter
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, SerializerFunctionWrapHandler, model_serializer
 
-from longvil.agent.records import UsageSummary
+from longvil.harness.records import CallRecord, UsageSummary, summarize_calls
 from longvil.redact import RedactedModel
 
 BASELINE_TRACE_VERSION = 1
 
 
-class CallEntry(BaseModel):
+class CallEntry(CallRecord):
+    """A model call of a baseline: the call's record (sampling parameters included), with the
+    step it was made for and what the method read from the reply.  Written with ``seq``,
+    ``role``, ``step`` and ``frames`` first, as the published trace format has it."""
+
     seq: int
     role: str
     step: int | None = None
     frames: list[int] = Field(default_factory=list)
-    backend: str
-    model: str
-    endpoint: str
-    request_hash: str
-    temperature: float
-    top_p: float | None = None
-    max_tokens: int
-    latency_s: float = 0.0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    cost_usd: float = 0.0
-    cached: bool = False
-    http_attempts: int = 0
-    images: list[str] = Field(default_factory=list)
-    reply: str = ""
     #: what the method read from the reply (an answer, an object name, a parse problem)
     parsed: dict[str, Any] = Field(default_factory=dict)
+
+    @model_serializer(mode="wrap")
+    def _layout(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        head = {k: data.pop(k) for k in ("seq", "role", "step", "frames")}
+        return {**head, **data}
 
 
 class StepOutcome(BaseModel):
@@ -74,14 +68,5 @@ class BaselineTrace(RedactedModel):
     notes: list[str] = Field(default_factory=list)
 
     def summarize(self) -> UsageSummary:
-        calls = self.entries
-        self.usage = UsageSummary(
-            calls=len(calls),
-            cached_calls=sum(1 for e in calls if e.cached),
-            http_attempts=sum(e.http_attempts for e in calls),
-            prompt_tokens=sum(e.prompt_tokens for e in calls),
-            completion_tokens=sum(e.completion_tokens for e in calls),
-            cost_usd=round(sum(e.cost_usd for e in calls), 6),
-            calls_by_role=dict(Counter(e.role for e in calls)),
-        )
+        self.usage = summarize_calls((e.role, e) for e in self.entries)
         return self.usage

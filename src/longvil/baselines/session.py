@@ -1,12 +1,13 @@
 """The harness every baseline runs in: the same VLM, cache, cost accounting and outputs as LongVIL.
 
 A :class:`Session` is one video under one method.  It opens the video, builds the model exactly
-as the pipeline does (:func:`longvil.agent.vlm_roles.open_vlm`: ``--backend``, ``--base-url``,
+as the pipeline does (:func:`longvil.harness.models.open_vlm`: ``--backend``, ``--base-url``,
 ``--model``, ``--preset``, retries, timeouts, the request cache), records every call in a
 :class:`~longvil.baselines.records.BaselineTrace`, and :func:`run_session` writes the published
 outputs: ``Result.json`` (``{"action_sequences": [sentences], "code": [one block per step]}``,
 compiled from the method's steps by :func:`longvil.program.compile.compile_steps`),
-``trace.json`` and the method's pictures.  On failure only ``trace.json`` is written (with the
+``trace.json`` and the method's pictures (:func:`longvil.harness.outputs.write_run_files`, the
+writer LongVIL's pipeline uses too).  On failure only ``trace.json`` is written (with the
 error) and the error is raised.
 """
 
@@ -20,16 +21,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from longvil.agent.frames import open_frames, video_fingerprint
-from longvil.agent.pipeline import check_objects
-from longvil.agent.steps import SharedFrames
-from longvil.agent.vlm_roles import config_cache, open_vlm
 from longvil.baselines.prompting import Turn
 from longvil.baselines.records import BaselineTrace, CallEntry, StepOutcome
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep
 from longvil.errors import ConfigError, LongvilError
-from longvil.io_utils import atomic_write_bytes, atomic_write_json
+from longvil.harness.frames import SharedFrames, check_objects, open_frames, video_fingerprint
+from longvil.harness.models import config_cache, open_vlm
+from longvil.harness.outputs import write_run_files
 from longvil.methods import MethodRun
 from longvil.program.compile import compile_steps
 from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
@@ -94,10 +93,7 @@ class Session:
 
     def close(self) -> None:
         if self._frames is not None:
-            inner = getattr(self._frames, "_inner", None)
-            close = getattr(inner, "close", None)
-            if callable(close):
-                close()
+            self._frames.close()
 
     # -- the model ----------------------------------------------------------------------------
 
@@ -155,29 +151,19 @@ class Session:
             vlm = getattr(vlm, "inner", vlm)
         reply = vlm.complete(request)
         labels = [f"frame {f}" for f in frames]
-        entry = CallEntry(
-            seq=len(self.trace.entries) + 1,
-            role=role,
-            step=step,
-            frames=[int(f) for f in frames],
-            backend=reply.backend,
-            model=reply.model,
-            endpoint=vlm.endpoint,
-            request_hash=reply.request_hash,
-            temperature=temperature,
-            top_p=top_p,
-            max_tokens=max_tokens,
-            latency_s=round(reply.latency_s, 4),
-            prompt_tokens=reply.usage.prompt_tokens,
-            completion_tokens=reply.usage.completion_tokens,
-            cost_usd=round(reply.cost_usd, 8),
-            cached=reply.cached,
-            http_attempts=reply.http_attempts,
+        entry = CallEntry.of(
+            reply,
+            request,
+            vlm.endpoint,
             images=[
                 f"{labels[k]} {img.sha256[:12]}" if k < len(labels) else img.sha256[:12]
                 for k, img in enumerate(request.images)
             ],
-            reply=reply.text,
+            sampling=True,
+            seq=len(self.trace.entries) + 1,
+            role=role,
+            step=step,
+            frames=[int(f) for f in frames],
         )
         self.trace.entries.append(entry)
         return reply, entry
@@ -197,7 +183,7 @@ def run_session(session: Session, body: Body, out_dir: Path) -> MethodRun:
         trace.status, trace.error = "failed", str(exc)
         trace.wall_s = round(time.monotonic() - started, 3)
         trace.summarize()
-        _write(out, "trace.json", trace.model_dump(mode="json"))
+        write_run_files(out, trace=trace)
         raise
     finally:
         session.close()
@@ -206,26 +192,12 @@ def run_session(session: Session, body: Body, out_dir: Path) -> MethodRun:
     usage = trace.summarize()
     blocks = compile_steps([s.atomic() for s in steps])
     result = {"action_sequences": [s.sentence() for s in steps], "code": blocks}
-    _write(out, "Result.json", result)
-    _write(out, "trace.json", trace.model_dump(mode="json"))
-    for name, data in session.files.items():
-        _write(out, name, data)
-    for name, png in session.pictures.items():
-        try:
-            atomic_write_bytes(out / name, png)
-        except OSError as exc:
-            raise LongvilError(f"{out}: cannot write {name} ({exc.strerror or exc})") from None
+    write_run_files(
+        out, result=result, trace=trace, json_files=session.files, pictures=session.pictures
+    )
     return MethodRun(
         calls=usage.calls - usage.cached_calls,
         cost_usd=usage.cost_usd,
         action_sequences=list(result["action_sequences"]),
         notes=list(trace.notes),
     )
-
-
-def _write(out: Path, name: str, data: Any) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(out / name, data)
-    except OSError as exc:
-        raise LongvilError(f"{out}: cannot write {name} ({exc.strerror or exc})") from None

@@ -24,12 +24,10 @@ import numpy as np
 from longvil.bench.dataset import BenchSample, TaskSample
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
-from longvil.predictions import (
-    RESULT_FILE,
-    PredictionUnreadable,
-    prediction_blocks,
-    read_prediction,
-)
+from longvil.predictions import RESULT_FILE as RESULT_FILE
+from longvil.predictions import PredictionUnreadable as PredictionUnreadable
+from longvil.predictions import prediction_blocks as prediction_blocks
+from longvil.predictions import read_prediction as read_prediction
 from longvil.program.compile import actions_of_text, parse_atomic_action
 from longvil.program.dsl import join_blocks
 from longvil.world.official import UpstreamUndefined, score_official

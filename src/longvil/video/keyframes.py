@@ -40,7 +40,8 @@ from longvil.video.keyframe_types import CONDITIONS as CONDITIONS
 from longvil.video.keyframe_types import DEFAULT_DELTA_S as DEFAULT_DELTA_S
 from longvil.video.keyframe_types import UPSTREAM_MAX_GAP_S as UPSTREAM_MAX_GAP_S
 from longvil.video.keyframe_types import UPSTREAM_MEDIAN_FACTOR as UPSTREAM_MEDIAN_FACTOR
-from longvil.video.keyframe_types import KeyframeParams, KeyframeResult
+from longvil.video.keyframe_types import KeyframeParams as KeyframeParams
+from longvil.video.keyframe_types import KeyframeResult as KeyframeResult
 
 if TYPE_CHECKING:
     from longvil.video.io import VideoReader
