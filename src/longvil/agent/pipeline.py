@@ -38,7 +38,6 @@ from longvil.agent.frames import (
 )
 from longvil.agent.keyframe_files import pack_files, unpack_files
 from longvil.agent.outputs import ImitationResult, write_outputs
-from longvil.agent.pictures import KeptFrames, keyframe_sheet
 from longvil.agent.records import (
     CorrectionRecord,
     PlanDocument,
@@ -83,6 +82,7 @@ from longvil.harness.frames import (
 )
 from longvil.harness.models import build_vlm, config_cache, open_vlm
 from longvil.harness.outputs import write_run_files
+from longvil.harness.pictures import KeptFrames, keyframe_sheet
 from longvil.program.check import IssueKind, check_blocks
 from longvil.program.compile import compile_steps
 from longvil.progress import progress_scope

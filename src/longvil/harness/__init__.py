@@ -12,4 +12,5 @@ One place for what a method needs around its own logic, below :mod:`longvil.agen
 * :mod:`longvil.harness.outputs` — the one writer of a run's files (``Result.json``,
   ``trace.json``, ...; :func:`write_run_files`);
 * :mod:`longvil.harness.report` — a run's ``report.html`` (:func:`write_report`).
+* :mod:`longvil.harness.pictures` — pictures of the frames a model was shown (:func:`tile_sheet`).
 """

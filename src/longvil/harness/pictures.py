@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from longvil.agent.frames import FrameSource
+from longvil.harness.frames import FrameSource
 
 
 class KeptFrames:
