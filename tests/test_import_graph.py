@@ -162,8 +162,15 @@ def test_the_graph_sees_known_edges() -> None:
     assert len(GRAPH) > 100
 
 
+def _report(component: list[str], graph: dict[str, dict[str, int]]) -> str:
+    cycle = _a_cycle(component, graph)
+    others = sorted(set(component) - set(cycle))
+    more = f" (the same knot holds {', '.join(others)})" if others else ""
+    return _describe(cycle, graph) + more
+
+
 def test_no_import_cycle() -> None:
-    cycles = [_describe(_a_cycle(c, GRAPH), GRAPH) for c in _cycles(GRAPH)]
+    cycles = [_report(c, GRAPH) for c in _cycles(GRAPH)]
     assert not cycles, "import cycles:\n" + "\n".join(cycles)
 
 
@@ -172,8 +179,11 @@ def test_a_cycle_is_found_and_printed() -> None:
     graph = {"a": {"b": 3}, "b": {"c": 5}, "c": {"a": 7}, "d": {"a": 1}}
     (component,) = _cycles(graph)
     assert component == ["a", "b", "c"]
-    assert _describe(_a_cycle(component, graph), graph) == (
-        "a (line 3) -> b (line 5) -> c (line 7) -> a"
+    assert _report(component, graph) == "a (line 3) -> b (line 5) -> c (line 7) -> a"
+    graph["b"]["e"], graph["e"] = 2, {"b": 4}  # a second loop through b: one knot
+    (component,) = _cycles(graph)
+    assert _report(component, graph) == (
+        "a (line 3) -> b (line 5) -> c (line 7) -> a (the same knot holds e)"
     )
 
 
