@@ -16,7 +16,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field, SerializerFunctionWrapHandler, model_serializer
 
 from longvil.agent.frames import KeyframeOrigin, Keyframes
-from longvil.agent.roles import CallInfo, Evidence
+from longvil.agent.roles import Evidence
 from longvil.domain import PlanStep
 from longvil.harness.records import CallRecord, UsageSummary, call_fields, summarize_calls
 from longvil.redact import RedactedModel
@@ -94,7 +94,7 @@ class Trace(RedactedModel):
     ) -> list[TraceEntry]:
         """Append one entry per model call of ``evidence`` (one entry if there was none)."""
         ev = evidence or Evidence()
-        calls: list[CallInfo | None] = list(ev.calls) or [None]
+        calls: list[CallRecord | None] = list(ev.calls) or [None]
         made = []
         for call in calls:
             entry = TraceEntry(
