@@ -7,7 +7,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from longvil.bench.synth.sampler import (
@@ -162,6 +162,8 @@ def test_odd_lengths_use_the_drawer() -> None:
     level=st.sampled_from([1, 2, 3]),
     task_class=st.sampled_from(CLASSES),
 )
+# found by hypothesis: a green cuboid set on a red cylinder overhung the blue box beside it
+@example(seed=973631, level=3, task_class="blockmanipulation")
 def test_any_sampled_task_is_valid_and_plausible(seed: int, level: int, task_class: str) -> None:
     task = sample_task(np.random.default_rng(seed), level, task_class)
     lo, hi = LEVEL_RANGES[level]

@@ -344,6 +344,19 @@ class PhysicalWorld:
             hx, hy = max(hx, ohx), max(hy, ohy)
         return rect_at(x, y, (hx, hy))
 
+    def _overhang(self, held: str, base: str) -> str | None:
+        """``None`` when ``held``, set on the stack standing on ``base``, overhangs nothing: a wider
+        object on a narrow one widens the stack's footprint (:meth:`footprint`), and that footprint
+        may not reach over a neighbour."""
+        hx, hy = self.specs[held].footprint
+        x0, y0, x1, y1 = self.footprint(base)
+        x, y, _ = self.pos[base]
+        wide = rect_at(x, y, (max(hx, (x1 - x0) / 2), max(hy, (y1 - y0) / 2)))
+        for other, r in self.obstacles([base, held]).items():
+            if rects_overlap(wide, r):
+                return f"the {held} would overhang the {other}"
+        return None
+
     def obstacles(self, exclude: Iterable[str] = ()) -> dict[str, Rect]:
         """Footprints of everything standing on the table (``exclude`` and the held object aside)."""
         skip = set(exclude)
@@ -557,6 +570,8 @@ class PhysicalWorld:
             tx, ty, tz = self.pos[top]
             after = (tx, ty, tz + tspec.half[2] + hspec.half[2])
             why = self.grip_room(held, tx, ty, after[2] + hspec.half[2], [chain[-1]])
+            if why is None:
+                why = self._overhang(held, chain[-1])
             if why is not None:
                 raise Implausible(f"{what}: {why}", index)
         elif rel is Relation.INTO:
