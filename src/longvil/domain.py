@@ -19,6 +19,9 @@ from enum import StrEnum
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from longvil.catalog import OBJECTS, CatalogObject
+from longvil.catalog import ObjectKind as ObjectKind
+
 # --------------------------------------------------------------------------------------------
 # Relations
 
@@ -141,44 +144,12 @@ def find_relation_phrase(text: str) -> tuple[Relation, int, int] | None:
 # Objects
 
 
-class ObjectKind(StrEnum):
-    BLOCK = "block"
-    CONTAINER = "container"
-    DRAWER = "drawer"
-    VEGETABLE = "vegetable"
+#: A known object's record (kind, colour word, shape, size, ...): the one catalog's.
+CatalogEntry = CatalogObject
 
-
-@dataclass(frozen=True)
-class CatalogEntry:
-    """A known LongVILBench object: its kind, the colour word a person would use, its shape."""
-
-    name: str
-    kind: ObjectKind
-    color: str
-    shape: str
-
-
-#: The 14 objects of LongVILBench (plus ``glass``, which appears in published task files).
-CATALOG: dict[str, CatalogEntry] = {
-    e.name: e
-    for e in (
-        CatalogEntry("red cylinder", ObjectKind.BLOCK, "red", "cylinder"),
-        CatalogEntry("green cuboid", ObjectKind.BLOCK, "green", "cuboid"),
-        CatalogEntry("blue hexagonalprism", ObjectKind.BLOCK, "blue", "hexagonal prism"),
-        CatalogEntry("purple triangularprism", ObjectKind.BLOCK, "purple", "triangular prism"),
-        CatalogEntry("orange cube", ObjectKind.BLOCK, "orange", "cube"),
-        CatalogEntry("white bowl", ObjectKind.CONTAINER, "white", "bowl"),
-        CatalogEntry("blue box", ObjectKind.CONTAINER, "blue", "box"),
-        CatalogEntry("drawer", ObjectKind.DRAWER, "brown", "drawer"),
-        CatalogEntry("banana", ObjectKind.VEGETABLE, "yellow", "banana"),
-        CatalogEntry("carrot", ObjectKind.VEGETABLE, "orange", "carrot"),
-        CatalogEntry("chili", ObjectKind.VEGETABLE, "red", "chili"),
-        CatalogEntry("corn", ObjectKind.VEGETABLE, "yellow", "corn"),
-        CatalogEntry("eggplant", ObjectKind.VEGETABLE, "purple", "eggplant"),
-        CatalogEntry("tomato", ObjectKind.VEGETABLE, "red", "tomato"),
-        CatalogEntry("glass", ObjectKind.CONTAINER, "white", "glass"),
-    )
-}
+#: The 14 objects of LongVILBench (plus ``glass``, which appears in published task files):
+#: :data:`longvil.catalog.OBJECTS`, the one catalog perception and the simulator read too.
+CATALOG: dict[str, CatalogEntry] = OBJECTS
 
 _CONTAINER_WORDS = (
     "bowl", "box", "basket", "glass", "cup", "mug", "plate", "tray", "bin", "container",

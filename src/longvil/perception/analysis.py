@@ -2,8 +2,8 @@
 in the benchmark's terms — computed once per video and shared by the vision backend's roles.
 
 The analysis reads only the frames and the object list.  Frames are analysed at about
-:data:`ANALYSIS_FPS` frames per second, downscaled to :data:`ANALYSIS_MAX_SIDE` pixels on the long
-side (tracking needs silhouettes, not detail).  Every judgement is made against the symbolic state
+:attr:`AnalysisConfig.fps` frames per second, downscaled to :attr:`AnalysisConfig.max_side_px`
+pixels on the long side (tracking needs silhouettes, not detail).  Every judgement is made against the symbolic state
 the judgements before it left (:class:`~longvil.perception.relations.World`): a block with
 something on it is no reference for *left of*, a block inside the box is not a support.
 """
@@ -22,20 +22,16 @@ import numpy.typing as npt
 from longvil.domain import Action, PlanStep, Relation
 from longvil.errors import VideoError
 from longvil.perception.config import VisionConfig
+from longvil.perception.config.scene import SCENE_DEFAULTS, SceneConfig
 from longvil.perception.events import DrawerAction, Event, Move, manipulation_events
 from longvil.perception.relations import Judgement, World, judge
 from longvil.perception.segment import downscale
 from longvil.perception.tracking import Tracking, track
 from longvil.progress import current_progress
 
-#: analysed frames per second of video
-ANALYSIS_FPS = 15.0
-#: long side of an analysed frame (pixels)
-ANALYSIS_MAX_SIDE = 480
-#: long side (pixels) and memory budget (MiB) of the analysed frames' thumbnails kept for the
-#: run's pictures (the keyframe strip's tiles are 320 pixels wide)
-THUMBNAIL_MAX_SIDE = 320
-THUMBNAIL_BUDGET_MB = 192.0
+#: long side (pixels) of the kept thumbnails with the default configuration
+#: (:attr:`AnalysisConfig.thumbnail_max_side_px`)
+THUMBNAIL_MAX_SIDE = SCENE_DEFAULTS.analysis.thumbnail_max_side_px
 
 
 @dataclass
@@ -76,7 +72,8 @@ class SceneAnalysis:
     planned: list[PlannedEvent]
     seconds: float
     notes: list[str] = field(default_factory=list)
-    #: small copies of analysed frames (by video frame, up to :data:`THUMBNAIL_BUDGET_MB`), for
+    #: small copies of analysed frames (by video frame, up to
+    #: :attr:`AnalysisConfig.thumbnail_budget_mb`), for
     #: pictures of the run without a second decode
     thumbnails: dict[int, npt.NDArray[np.uint8]] = field(default_factory=dict, repr=False)
 
@@ -107,7 +104,9 @@ def _after(before: World, p: PlannedEvent) -> World:
     return world
 
 
-def _frames_of(video: str, frames: Any, stride: int) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
+def _frames_of(
+    video: str, frames: Any, stride: int, max_side: int
+) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
     """Every ``stride``-th frame, downscaled: decoded in order from the file when there is one
     (much faster than seeking; the frames between are skipped undecoded-to-RGB), else read one
     by one from ``frames``."""
@@ -116,10 +115,10 @@ def _frames_of(video: str, frames: Any, stride: int) -> Iterator[tuple[int, npt.
         from longvil.video.io import open_video
 
         with open_video(path) as reader:
-            yield from reader.every(stride, lambda im: downscale(im, ANALYSIS_MAX_SIDE))
+            yield from reader.every(stride, lambda im: downscale(im, max_side))
         return
     for i in range(0, int(frames.frame_count), stride):
-        yield i, downscale(frames.read(i), ANALYSIS_MAX_SIDE)
+        yield i, downscale(frames.read(i), max_side)
 
 
 def _kept(
@@ -147,18 +146,19 @@ def _with_progress(
             last = i
 
 
-#: how soon (s) after an object under another seemed to arrive somewhere the one on top must
-#: have been taken off for the "move" to count as the base being uncovered
-UNCOVER_WINDOW_S = 1.5
-
-
-def _uncovered(e: Move, events: list[Event], world: World, fps: float) -> bool:
+def _uncovered(
+    e: Move,
+    events: list[Event],
+    world: World,
+    fps: float,
+    window_s: float = SCENE_DEFAULTS.analysis.uncover_window_s,
+) -> bool:
     """Is this "move" of an object that has something on top (in the plan so far) the base
     being covered and uncovered — the one on top taken off just as the base reappeared?"""
     tops = [o for o, s in world.supports.items() if s == ("on", e.obj)]
     if not tops:
         return False
-    window = UNCOVER_WINDOW_S * fps
+    window = window_s * fps
     return any(
         isinstance(ev, Move)
         and ev.obj in tops
@@ -169,7 +169,10 @@ def _uncovered(e: Move, events: list[Event], world: World, fps: float) -> bool:
 
 
 def plan_events(
-    tr: Tracking, events: list[Event], notes: list[str] | None = None
+    tr: Tracking,
+    events: list[Event],
+    notes: list[str] | None = None,
+    config: SceneConfig = SCENE_DEFAULTS,
 ) -> list[PlannedEvent]:
     """Judge each event's placement against the state the earlier ones left (what is ignored,
     and why, goes to ``notes``)."""
@@ -182,7 +185,7 @@ def plan_events(
             drawer = PlanStep.single(action, [e.start, e.end], f"the drawer's tray {e.op}s")
             out.append(PlannedEvent(e, None, drawer, (), before))
             continue
-        if _uncovered(e, events, world, tr.fps):
+        if _uncovered(e, events, world, tr.fps, config.analysis.uncover_window_s):
             # nothing is picked up from under another object: what "moved" was its visible
             # part, as the one put on it covered it and was taken off again
             if notes is not None:
@@ -197,7 +200,7 @@ def plan_events(
         step: PlanStep | None = None
         frames = [e.grasp, max(e.settle, e.place)]
         if e.dst is not None:
-            judgement = judge(tr, world, e.obj, e.dst.blob, e.place)
+            judgement = judge(tr, world, e.obj, e.dst.blob, e.place, config.relations)
             if judgement.relation is not None and judgement.reference is not None:
                 step = PlanStep.pick_place(
                     e.obj,
@@ -242,23 +245,26 @@ def analyse(
     """Track ``objects`` through the video and judge every manipulation (``config``: the
     thresholds; the defaults where ``None``)."""
     t0 = time.perf_counter()
+    scene = (config if config is not None else VisionConfig()).scene
     fps = float(frames.fps)
     count = int(frames.frame_count)
     if count <= 0 or not fps > 0:
         raise VideoError(f"{video or 'video'}: no frames to analyse")
-    stride = max(1, round(fps / ANALYSIS_FPS))
+    stride = max(1, round(fps / scene.analysis.fps))
     first = frames.read(0)
-    scale = min(1.0, ANALYSIS_MAX_SIDE / max(first.shape[0], first.shape[1]))
+    scale = min(1.0, scene.analysis.max_side_px / max(first.shape[0], first.shape[1]))
     show = current_progress() if progress is None else progress
     from longvil.video.keyframes import ThumbnailStore
 
-    store = ThumbnailStore(THUMBNAIL_MAX_SIDE, THUMBNAIL_BUDGET_MB)
+    store = ThumbnailStore(scene.analysis.thumbnail_max_side_px, scene.analysis.thumbnail_budget_mb)
     from longvil.video.read_ahead import read_ahead
 
     # decoding, downscaling and the thumbnails run on a worker thread, ahead of the tracker
-    frames_in = read_ahead(_kept(_frames_of(video, frames, stride), store))
+    frames_in = read_ahead(
+        _kept(_frames_of(video, frames, stride, scene.analysis.max_side_px), store)
+    )
     it = _with_progress(frames_in, count, show)
     tr = track(it, list(objects), fps, count, stride, scale)
     notes = list(tr.notes)
-    planned = plan_events(tr, manipulation_events(tr), notes)
+    planned = plan_events(tr, manipulation_events(tr, scene.events), notes, scene)
     return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes, store.frames)

@@ -58,10 +58,6 @@ from longvil.perception.events import DrawerAction, Move, moved_between
 from longvil.perception.relations import relation_to
 from longvil.perception.segment import Blob
 
-#: a spatial answer with an axis margin below this is reported, with a note, as uncertain
-MIN_MARGIN = 0.15
-
-
 # --------------------------------------------------------------------------------------------
 # The shared analysis (one per run: in the backend's RunState)
 
@@ -315,13 +311,17 @@ class VisionSpatialVerify(_VisionRole):
             ), {"frame": item.frame}
         blob, frame = seen
         world = a.world_at(frame)
-        j = relation_to(a.tracking, world, obj, blob, frame, ref)
+        j = relation_to(a.tracking, world, obj, blob, frame, ref, self.config.scene.relations)
         data = {"frame": frame, **j.describe()}
         if j.relation is None:
             problems = (str(j.details.get("problem", f"no relation to the {ref}")),)
             return SpatialVerdict(item.number, None, obj, ref, problems=problems), data
         text = f"the {obj} is {j.relation.prose} the {ref} (margin {j.margin:.2f}, frame {frame})"
-        problems = () if j.margin >= MIN_MARGIN else (f"uncertain: margin {j.margin:.2f}",)
+        problems = (
+            ()
+            if j.margin >= self.config.scene.verify.min_margin
+            else (f"uncertain: margin {j.margin:.2f}",)
+        )
         verdict = SpatialVerdict(item.number, j.relation, obj, ref, text, problems, j.margin)
         return verdict, data
 

@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from longvil.perception.assignment import linear_sum_assignment
+from longvil.perception.config.scene import SCENE_DEFAULTS, DetectConfig, SceneConfig
 from longvil.perception.objects import Appearance, hue_distance
 from longvil.perception.segment import (
     Blob,
@@ -35,13 +36,8 @@ from longvil.perception.segment import (
 )
 from longvil.perception.table import TablePlane
 
-#: Cost above which an object is left unassigned rather than matched to a poor blob.
-MAX_COST = 4.0
-#: the same for white objects (no hue to match: their shape and size alone carry the cost)
-WHITE_MAX_COST = 1.5 * MAX_COST
-#: a white object found only by the top-hat must fit its size and shape this well (the cloth's
-#: own white patches fit a bowl's size at some place and distance, but poorly)
-TOPHAT_MAX_COST = 2.5
+#: guards against logarithms of zero, not thresholds
+_EPS_WIDTH = 1e-4
 
 
 @dataclass(frozen=True)
@@ -57,30 +53,41 @@ def blob_width_m(plane: TablePlane, b: Blob) -> float:
     return b.width * sx
 
 
-def _shape_cost(app: Appearance, b: Blob, width_m: float) -> float:
+def _shape_cost(
+    app: Appearance, b: Blob, width_m: float, config: SceneConfig = SCENE_DEFAULTS
+) -> float:
+    c = config.detect
     prior = app.shape
-    cost = 1.6 * abs(math.log(max(width_m, 1e-4) / prior.apparent_width))
-    cost += 1.5 * abs(math.log(max(b.aspect, 0.05) / prior.image_aspect()))
-    cost += 6.0 * abs(b.solidity - prior.solidity)
-    cost += 3.0 * abs(b.fill - prior.fill)
+    elevation = config.appearance.camera_elevation_deg
+    cost = c.width_cost_weight * abs(math.log(max(width_m, _EPS_WIDTH) / prior.apparent_width))
+    cost += c.aspect_cost_weight * abs(
+        math.log(max(b.aspect, c.aspect_min) / prior.image_aspect(elevation))
+    )
+    cost += c.solidity_cost_weight * abs(b.solidity - prior.solidity)
+    cost += c.fill_cost_weight * abs(b.fill - prior.fill)
     return cost
 
 
-def _color_cost(app: Appearance, pixels: npt.NDArray[np.uint8]) -> float:
+def _color_cost(
+    app: Appearance, pixels: npt.NDArray[np.uint8], config: DetectConfig = SCENE_DEFAULTS.detect
+) -> float:
     if app.hue is None:
         return 0.0
+    c = config
     dh = float(np.median(hue_distance(pixels[:, 0], app.hue)))
     v = float(np.median(pixels[:, 2]))
-    cost = dh / 6.0
-    if app.color in ("brown", "black") and v > 150:
-        cost += (v - 150) / 30.0
-    if app.color not in ("brown", "black") and v < 110:
-        cost += (110 - v) / 30.0
+    cost = dh / c.hue_cost_scale_hsv
+    if app.color in ("brown", "black") and v > c.dark_val_max_hsv:
+        cost += (v - c.dark_val_max_hsv) / c.val_cost_scale_hsv
+    if app.color not in ("brown", "black") and v < c.bright_val_min_hsv:
+        cost += (c.bright_val_min_hsv - v) / c.val_cost_scale_hsv
     return cost
 
 
 def estimate_scale(
-    plane: TablePlane, pairs: Sequence[tuple[Appearance, Blob]]
+    plane: TablePlane,
+    pairs: Sequence[tuple[Appearance, Blob]],
+    config: DetectConfig = SCENE_DEFAULTS.detect,
 ) -> tuple[float, int]:
     """Camera height (metres per plane unit) that makes the most blobs agree with their objects'
     widths: the mode of the implied scales (in log space), with the number that agree."""
@@ -94,23 +101,26 @@ def estimate_scale(
     arr = np.array(logs)
     best, best_n = float(np.median(arr)), 0
     for c in arr:
-        near = np.abs(arr - c) <= 0.2
+        near = np.abs(arr - c) <= config.scale_vote_tol_log
         n = int(near.sum())
         if n > best_n or (n == best_n and abs(c - np.median(arr)) < abs(best - np.median(arr))):
             best, best_n = float(np.median(arr[near])), n
     return float(math.exp(best)), best_n
 
 
-def _white_candidates(hsv: Image, table: Mask, min_area: int) -> list[Blob]:
+def _white_candidates(
+    hsv: Image, table: Mask, min_area: int, config: DetectConfig = SCENE_DEFAULTS.detect
+) -> list[Blob]:
+    c = config
     w = whiteness(hsv)
-    inside = table & (hsv[..., 1] < 60)
+    inside = table & (hsv[..., 1] < c.white_sat_max_hsv)
     if not inside.any():
         return []
     ref = float(np.median(w[table]))
     mad = float(np.median(np.abs(w[table] - ref))) + 1.0
-    mask = (w > ref + max(12.0, 4.0 * mad)) & inside
-    mask = open_mask(mask, 1)
-    return [b for b in blobs(dilate(mask, 2), min_area)]
+    mask = (w > ref + max(c.white_margin_min, c.white_margin_mad * mad)) & inside
+    mask = open_mask(mask, c.open_px)
+    return [b for b in blobs(dilate(mask, c.white_dilate_px), min_area)]
 
 
 def _assignment_costs(
@@ -119,36 +129,48 @@ def _assignment_costs(
     cands: list[Blob],
     cand_pixels: list[npt.NDArray[np.uint8]],
     plane: TablePlane,
+    config: SceneConfig = SCENE_DEFAULTS,
 ) -> npt.NDArray[np.float64]:
     """Shape + colour cost of naming each candidate region after each object."""
-    cost = np.full((len(names), len(cands)), 50.0)
+    cost = np.empty((len(names), len(cands)))
     for i, n in enumerate(names):
         for j, b in enumerate(cands):
             wm = blob_width_m(plane, b)
-            cost[i, j] = _shape_cost(apps[n], b, wm) + _color_cost(apps[n], cand_pixels[j])
+            cost[i, j] = _shape_cost(apps[n], b, wm, config) + _color_cost(
+                apps[n], cand_pixels[j], config.detect
+            )
     return cost
 
 
-def _white_tophat_candidates(hsv: Image, table: Mask, min_area: int) -> list[Blob]:
+def _white_tophat_candidates(
+    hsv: Image, table: Mask, min_area: int, config: DetectConfig = SCENE_DEFAULTS.detect
+) -> list[Blob]:
     """White regions whiter than their surroundings within a window wider than any object (a
     white top-hat): on a checked or patterned cloth the table has white patches of its own,
     which swallow a white object standing on or beside them.  Used only where the plain
     whiteness finds nothing that fits."""
     import cv2
 
+    c = config
     w = np.clip(whiteness(hsv), 0, 255).astype(np.uint8)
-    k = max(15, (hsv.shape[1] // 5) | 1)
+    k = max(c.tophat_window_min_px, (hsv.shape[1] // c.tophat_window_frac) | 1)
     se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
     hat = w.astype(np.float32) - cv2.morphologyEx(w, cv2.MORPH_OPEN, se).astype(np.float32)
-    inside = table & (hsv[..., 1] < 60)
+    inside = table & (hsv[..., 1] < c.white_sat_max_hsv)
     if not inside.any():
         return []
     mad = float(np.median(np.abs(hat[table]))) + 1.0
-    mask = open_mask((hat > max(20.0, 6.0 * mad)) & inside, 1)
+    mask = open_mask(
+        (hat > max(c.tophat_margin_min, c.tophat_margin_mad * mad)) & inside, c.open_px
+    )
     # a patch cut off by the table's edge is the cloth, not an object on it
-    rim = table & ~erode(table, 4)
+    rim = table & ~erode(table, c.tophat_rim_px)
     shape = (int(rim.shape[0]), int(rim.shape[1]))
-    return [b for b in blobs(dilate(mask, 2), min_area) if not (b.full_mask(shape) & rim).any()]
+    return [
+        b
+        for b in blobs(dilate(mask, c.white_dilate_px), min_area)
+        if not (b.full_mask(shape) & rim).any()
+    ]
 
 
 def detect_objects(
@@ -157,12 +179,15 @@ def detect_objects(
     plane: TablePlane,
     table: Mask,
     exclude: Mask,
+    config: SceneConfig = SCENE_DEFAULTS,
 ) -> tuple[dict[str, Detection], float, list[str]]:
     """Match every named object to a blob of a hand-free frame.
 
     Returns the detections, the camera-height scale (metres per plane unit) and notes."""
+    c = config.detect
+    max_white = c.white_max_cost_ratio * c.max_cost
     h, w = hsv.shape[:2]
-    min_area = max(12, (h * w) // 6000)
+    min_area = max(c.min_area_px, (h * w) // c.min_area_divisor)
     notes: list[str] = []
     candidates: dict[str, list[Blob]] = {}
     pixels: dict[tuple[str, int], npt.NDArray[np.uint8]] = {}
@@ -173,12 +198,12 @@ def detect_objects(
         app = apps[names[0]]
         if app.hue is not None:
             mask = color_mask(hsv, app) & ~exclude
-            cands = blobs(open_mask(mask, 1), min_area)
+            cands = blobs(open_mask(mask, c.open_px), min_area)
         elif color in ("white", "grey", "unknown"):
-            cands = _white_candidates(hsv, table & ~exclude, min_area * 4)
+            cands = _white_candidates(hsv, table & ~exclude, min_area * c.white_min_area_mult, c)
         else:
             cands = []
-        cands = sorted(cands, key=lambda b: -b.area)[: len(names) + 6]
+        cands = sorted(cands, key=lambda b: -b.area)[: len(names) + c.extra_candidates]
         candidates[color] = cands
         for i, b in enumerate(cands):
             sub = hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask]
@@ -189,31 +214,33 @@ def detect_objects(
         for color, names in by_color.items()
         for n in names
         for i, b in enumerate(candidates.get(color, []))
-        if _color_cost(apps[n], pixels[(color, i)]) < 1.5
+        if _color_cost(apps[n], pixels[(color, i)], c) < c.scale_vote_colour_cost_max
     ]
-    scale, agree = estimate_scale(plane, pairs)
-    if agree < 2:
+    scale, agree = estimate_scale(plane, pairs, c)
+    if agree < c.scale_min_votes:
         notes.append(f"object scale from {agree} blob(s) only")
     unit_plane = plane.with_scale(scale)
     out: dict[str, Detection] = {}
     for color, names in by_color.items():
         cands = candidates.get(color, [])
         cand_pixels = [pixels[(color, j)] for j in range(len(cands))]
-        cost = _assignment_costs(apps, names, cands, cand_pixels, unit_plane)
+        cost = _assignment_costs(apps, names, cands, cand_pixels, unit_plane, config)
         rows, cols = linear_sum_assignment(cost)
         white = apps[names[0]].hue is None
         if white and (
-            not cands or any(cost[i, j] > WHITE_MAX_COST for i, j in zip(rows, cols, strict=True))
+            not cands or any(cost[i, j] > max_white for i, j in zip(rows, cols, strict=True))
         ):
             # a white object lost in a white patch of the cloth: the top-hat's regions instead
             hat = sorted(
-                _white_tophat_candidates(hsv, table & ~exclude, min_area * 4),
+                _white_tophat_candidates(
+                    hsv, table & ~exclude, min_area * c.white_min_area_mult, c
+                ),
                 key=lambda b: -b.area,
-            )[: len(names) + 6]
+            )[: len(names) + c.extra_candidates]
             hat_pixels = [hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask] for b in hat]
-            alt = _assignment_costs(apps, names, hat, hat_pixels, unit_plane)
+            alt = _assignment_costs(apps, names, hat, hat_pixels, unit_plane, config)
             a_rows, a_cols = linear_sum_assignment(alt)
-            fits = bool(hat) and float(alt[a_rows, a_cols].max()) <= TOPHAT_MAX_COST
+            fits = bool(hat) and float(alt[a_rows, a_cols].max()) <= c.tophat_max_cost
             if fits and (not cands or alt[a_rows, a_cols].sum() < cost[rows, cols].sum()):
                 notes.append(f"{', '.join(names)}: found against the cloth's pattern")
                 cands, cost, rows, cols = hat, alt, a_rows, a_cols
@@ -222,22 +249,24 @@ def detect_objects(
             continue
         for i, j in zip(rows, cols, strict=True):
             name = names[int(i)]
-            c = float(cost[i, j])
-            if c > (WHITE_MAX_COST if apps[name].hue is None else MAX_COST):
-                notes.append(f"{name}: best {color} region fits poorly (cost {c:.1f}); not placed")
+            fit = float(cost[i, j])
+            if fit > (max_white if apps[name].hue is None else c.max_cost):
+                notes.append(
+                    f"{name}: best {color} region fits poorly (cost {fit:.1f}); not placed"
+                )
                 continue
             b = cands[int(j)]
             if apps[name].hue is None:
                 b = _fill_hull(b, (h, w))
-            out[name] = Detection(name, b, c)
+            out[name] = Detection(name, b, fit)
         for n in names:
             if n not in out and not any(n in s for s in notes):
                 notes.append(f"{n}: not found in the first frame")
     # refine the scale from what was matched (movable objects measure best)
     refined, n_ref = estimate_scale(
-        plane, [(apps[d.name], d.blob) for d in out.values() if not apps[d.name].static]
+        plane, [(apps[d.name], d.blob) for d in out.values() if not apps[d.name].static], c
     )
-    if n_ref >= 2:
+    if n_ref >= c.scale_min_votes:
         scale = refined
     return out, scale, notes
 

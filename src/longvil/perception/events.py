@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from longvil.perception import hand
+from longvil.perception.config.scene import SCENE_DEFAULTS, EventsConfig
 from longvil.perception.segment import Blob
 from longvil.perception.tracking import Departure, Rest, Tracking
 
@@ -98,19 +99,16 @@ class DrawerAction:
 Event = Move | DrawerAction
 
 
-def hand_dwells(tr: Tracking, min_gap_s: float = 0.25) -> list[int]:
+def hand_dwells(
+    tr: Tracking, min_gap_s: float = SCENE_DEFAULTS.events.dwell_min_gap_s
+) -> list[int]:
     """Analysed-frame indices where the hand stood still (see :func:`hand.dwells`)."""
     return hand.dwells(tr.hand_tip, tr.frames, tr.fps, min_gap_s)
 
 
-#: a stop this long (s) while the hand carries an object, away from where it was picked up and
-#: where it came to rest, is a put-down and a pick-up at the same place (on the synthetic
-#: benchmark a pick-up or a put-down stops the hand for 0.73 s (median), a put-down with the
-#: pick-up again for 1.8 s; :data:`hand.STOP_RADIUS`)
-PUT_DOWN_STOP_S = 0.8
-
-
-def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
+def _container_at(
+    tr: Tracking, x: float, y: float, frame: int, cfg: EventsConfig = SCENE_DEFAULTS.events
+) -> str | None:
     """The container (or open drawer) whose footprint contains the analysed pixel (x, y)."""
     best, best_d = None, math.inf
     for name, t in tr.tracks.items():
@@ -127,7 +125,7 @@ def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
         else:
             b = t.rests[0].blob
             x0, y0, x1, y1 = b.x0, b.y0, b.x1, b.y1
-        pad = 0.15 * (x1 - x0)
+        pad = cfg.container_pad_frac * (x1 - x0)
         if x0 - pad <= x <= x1 + pad and y0 - pad <= y <= y1 + pad:
             d = math.hypot(x - 0.5 * (x0 + x1), y - 0.5 * (y0 + y1))
             if d < best_d:
@@ -135,37 +133,37 @@ def _container_at(tr: Tracking, x: float, y: float, frame: int) -> str | None:
     return best
 
 
-#: A box hides what stands just behind it (its far wall is taller than most objects): where the
-#: hand let go of an object that was never seen again, a release no lower in the picture than
-#: this fraction of the box's silhouette below its top edge was behind the box, not over its
-#: inside (over the inside the hand reaches lower; what lies inside is seen from above).
-BEHIND_BOX_TIP = 0.1
-
-
 def _hiding_place(
-    tr: Tracking, obj: str, x: float, y: float, frame: int
+    tr: Tracking,
+    obj: str,
+    x: float,
+    y: float,
+    frame: int,
+    cfg: EventsConfig = SCENE_DEFAULTS.events,
 ) -> tuple[str, Hidden] | None:
     """Where ``obj``, let go of by the hand at pixel (x, y), hid: in a container, or behind a
     box's far wall — unless it has the box's colour, which hides it inside the box too."""
-    name = _container_at(tr, x, y, frame)
+    name = _container_at(tr, x, y, frame, cfg)
     if name is None:
         return None
     a = tr.appearances[name]
     same_colour = a.hue is not None and tr.appearances[obj].color == a.color
     if a.kind.value != "drawer" and not a.shape.round and not same_colour:
         b = tr.tracks[name].rests[0].blob
-        if (y - b.y0) / max(1.0, float(b.height)) < BEHIND_BOX_TIP:
+        if (y - b.y0) / max(1.0, float(b.height)) < cfg.behind_box_tip_frac:
             return name, "behind"
     return name, "into"
 
 
-def _release_at(tr: Tracking, dwells: list[int], lift: int, dst: Rest) -> int:
+def _release_at(
+    tr: Tracking, dwells: list[int], lift: int, dst: Rest, cfg: EventsConfig = SCENE_DEFAULTS.events
+) -> int:
     """When the hand let go of an object that came to rest as ``dst``: the last hand dwell at
     that place before it was confirmed there (the object may be hidden between the release and
     the confirmation, while the hand works next to it)."""
     place = dst.start
     b = dst.blob
-    reach = 1.2 * math.sqrt(max(1, b.area)) + 6.0
+    reach = cfg.reach_area_gain * math.sqrt(max(1, b.area)) + cfg.reach_margin_px
     for i in dwells:
         f = tr.frames[i]
         if f <= lift or f > dst.confirmed:
@@ -177,41 +175,47 @@ def _release_at(tr: Tracking, dwells: list[int], lift: int, dst: Rest) -> int:
     return place
 
 
-def _near(x: float, y: float, b: Blob) -> bool:
+def _near(x: float, y: float, b: Blob, cfg: EventsConfig = SCENE_DEFAULTS.events) -> bool:
     """Is the hand's lowest point (x, y) at the object standing as ``b``?"""
-    reach = 1.2 * math.sqrt(max(1, b.area)) + 6.0
+    reach = cfg.reach_area_gain * math.sqrt(max(1, b.area)) + cfg.reach_margin_px
     return math.hypot(x - b.cx, y - b.cy) <= reach or math.hypot(x - b.cx, y - b.y1) <= reach
 
 
-def _at_pick(x: float, y: float, b: Blob) -> bool:
+def _at_pick(x: float, y: float, b: Blob, cfg: EventsConfig = SCENE_DEFAULTS.events) -> bool:
     """Is the hand's lowest point (x, y) still where the object stood as ``b`` when picked?"""
-    return math.hypot(x - b.cx, y - b.cy) < 1.2 * math.sqrt(b.area)
-
-
-#: a stop over a container counts when it is this far (seconds) from the pick-up and the put-down
-CONTAINER_STOP_GAP_S = 0.6
+    return math.hypot(x - b.cx, y - b.cy) < cfg.reach_area_gain * math.sqrt(b.area)
 
 
 def _container_stop(
-    tr: Tracking, dwells: list[int], lift: int, place: int, obj: str
+    tr: Tracking,
+    dwells: list[int],
+    lift: int,
+    place: int,
+    obj: str,
+    cfg: EventsConfig = SCENE_DEFAULTS.events,
 ) -> tuple[int, tuple[str, Hidden]] | None:
     """A hand dwell over a container well inside a move, where the object was never seen: the
     object went into the container (or behind the box, where the hand stopped at its top edge)
     and was taken out again (seen as one move otherwise)."""
-    gap = CONTAINER_STOP_GAP_S * tr.fps
+    gap = cfg.container_stop_gap_s * tr.fps
     for i in dwells:
         f = tr.frames[i]
         if not (lift + gap < f < place - gap):
             continue
         x, y = tr.hand_tip[i]
-        hide = _hiding_place(tr, obj, float(x), float(y), f)
+        hide = _hiding_place(tr, obj, float(x), float(y), f, cfg)
         if hide is not None and hide[0] != obj:
             return f, hide
     return None
 
 
 def _release_point(
-    tr: Tracking, dwells: list[int], after: int, before: int, src: Rest | None
+    tr: Tracking,
+    dwells: list[int],
+    after: int,
+    before: int,
+    src: Rest | None,
+    cfg: EventsConfig = SCENE_DEFAULTS.events,
 ) -> tuple[int, tuple[float, float]] | None:
     """The first hand dwell after ``after`` (video frame) and before ``before``, away from where
     the object was picked."""
@@ -220,16 +224,16 @@ def _release_point(
         if f <= after or f >= before:
             continue
         x, y = tr.hand_tip[i]
-        if src is not None and _at_pick(float(x), float(y), src.blob):
+        if src is not None and _at_pick(float(x), float(y), src.blob, cfg):
             continue
         return f, (float(x), float(y))
     return None
 
 
-def manipulation_events(tr: Tracking) -> list[Event]:
+def manipulation_events(tr: Tracking, cfg: EventsConfig = SCENE_DEFAULTS.events) -> list[Event]:
     """Every move and drawer action, in the order they began."""
     events: list[Event] = []
-    dwells = hand_dwells(tr)
+    dwells = hand_dwells(tr, cfg.dwell_min_gap_s)
     for name, t in tr.tracks.items():
         if t.static:
             continue
@@ -238,12 +242,12 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             if b.origin not in ("placed", "moved-nearby", "placed-retaken"):
                 continue
             dep = next((d for d in tr.departures if d.rest is a), None)
-            if dep is not None and _flicker(tr, dep, b):
+            if dep is not None and _flicker(tr, dep, b, cfg):
                 continue
             lift = dep.frame if dep is not None else (a.end if a.end is not None else b.start)
             grasp = dep.touched if dep is not None and dep.touched is not None else lift
-            place = _release_at(tr, dwells, lift, b)
-            stop = _container_stop(tr, dwells, lift, place, name)
+            place = _release_at(tr, dwells, lift, b, cfg)
+            stop = _container_stop(tr, dwells, lift, place, name, cfg)
             if stop is not None:
                 # it was put into a container (whose walls or colour hid it) and taken out again
                 f, (box, how) = stop
@@ -262,14 +266,14 @@ def manipulation_events(tr: Tracking) -> list[Event]:
                 e.start for e in tr.drawer_events if e.start > dep.frame
             ]
             before = min(later) if later else tr.frames[-1] + 1
-            rel = _release_point(tr, dwells, dep.frame, before, dep.rest)
+            rel = _release_point(tr, dwells, dep.frame, before, dep.rest, cfg)
             grasp = dep.touched if dep.touched is not None else dep.frame
             mv = Move(name, min(grasp, dep.frame), dep.frame, dep.frame, dep.frame, dep.rest, None)
             if rel is not None:
                 f, xy = rel
                 mv.place = mv.settle = f
                 mv.release_xy = xy
-                hide = _hiding_place(tr, name, xy[0], xy[1], f)
+                hide = _hiding_place(tr, name, xy[0], xy[1], f, cfg)
                 if hide is not None:
                     mv.hidden_in, mv.hidden_relation = hide
                 mv.notes.append(
@@ -279,8 +283,8 @@ def manipulation_events(tr: Tracking) -> list[Event]:
             else:
                 mv.notes.append("never seen again at rest, and no hand dwell says where it went")
             events.append(mv)
-    events = _split_carries(tr, dwells, events)
-    events = _split_stops(tr, dwells, events)
+    events = _split_carries(tr, dwells, events, cfg)
+    events = _split_stops(tr, dwells, events, cfg)
     for e in tr.drawer_events:
         events.append(DrawerAction(e.op, e.start, e.end, abs(e.after - e.before)))
     # put-downs are confirmed reliably, pick-ups less so (a brief occlusion can look like one):
@@ -296,26 +300,23 @@ def manipulation_events(tr: Tracking) -> list[Event]:
     return events
 
 
-#: A place seen empty when the hand had not been at the object for this long (s), the object
-#: back at (almost) the same place within :data:`FLICKER_BACK_S`, is a flicker of its
-#: silhouette (a shadow, a lighting change), not a move.
-FLICKER_UNTOUCHED_S = 1.0
-FLICKER_BACK_S = 0.5
-
-
-def _flicker(tr: Tracking, dep: Departure, b: Rest) -> bool:
+def _flicker(
+    tr: Tracking, dep: Departure, b: Rest, cfg: EventsConfig = SCENE_DEFAULTS.events
+) -> bool:
     """Was ``dep`` (followed by the rest ``b``) no move: the hand nowhere near, the object back
     at once where it stood?"""
     a = dep.rest
-    untouched = dep.touched is None or dep.frame - dep.touched > FLICKER_UNTOUCHED_S * tr.fps
-    back = b.start - dep.frame <= FLICKER_BACK_S * tr.fps
-    near = math.hypot(a.blob.cx - b.blob.cx, a.blob.cy - b.blob.cy) < 0.6 * math.sqrt(
-        max(1, a.blob.area)
-    )
+    untouched = dep.touched is None or dep.frame - dep.touched > cfg.flicker_untouched_s * tr.fps
+    back = b.start - dep.frame <= cfg.flicker_back_s * tr.fps
+    near = math.hypot(
+        a.blob.cx - b.blob.cx, a.blob.cy - b.blob.cy
+    ) < cfg.flicker_near_gain * math.sqrt(max(1, a.blob.area))
     return untouched and back and near
 
 
-def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Event]:
+def _split_carries(
+    tr: Tracking, dwells: list[int], moves: list[Event], cfg: EventsConfig = SCENE_DEFAULTS.events
+) -> list[Event]:
     """One hand carries one object: a move of X during which another object was picked up and
     put down is two moves of X — X was put down where it could not be seen, at the hand's first
     stop at a hiding place (away from where X was picked) before the other pick-up, and taken
@@ -343,14 +344,14 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
             f = tr.frames[i]
             if ev.lift < f < first.grasp:
                 x, y = tr.hand_tip[i]
-                if _at_pick(float(x), float(y), ev.src.blob):
+                if _at_pick(float(x), float(y), ev.src.blob, cfg):
                     continue  # still where it was picked up
-                hide = _hiding_place(tr, ev.obj, float(x), float(y), f)
+                hide = _hiding_place(tr, ev.obj, float(x), float(y), f, cfg)
                 if (
                     hide is not None
                     and hide[1] == "into"
                     and first.src is not None
-                    and _near(float(x), float(y), first.src.blob)
+                    and _near(float(x), float(y), first.src.blob, cfg)
                 ):
                     continue  # reaching into the container for the other object
                 if hide is not None and tr.appearances[hide[0]].kind.value != "drawer":
@@ -366,7 +367,7 @@ def _split_carries(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[
             f"{rel} the {box} at frame {f} (the hand's first stop there) and taken from there"
         )
         start = max(last.settle, last.place) + 1
-        place = max(start, _release_at(tr, dwells, start, ev.dst))
+        place = max(start, _release_at(tr, dwells, start, ev.dst, cfg))
         out.extend([put, Move(ev.obj, start, start, place, max(place, ev.settle), None, ev.dst)])
     return out
 
@@ -398,7 +399,13 @@ def _moved_blob(b: Blob, cx: float, cy: float) -> Blob:
     return replace(b, x0=b.x0 + dx, y0=b.y0 + dy, cx=b.cx + dx, cy=b.cy + dy)
 
 
-def _took_at(tr: Tracking, dwells: list[int], moves: list[Event], ev: Move) -> int | None:
+def _took_at(
+    tr: Tracking,
+    dwells: list[int],
+    moves: list[Event],
+    ev: Move,
+    cfg: EventsConfig = SCENE_DEFAULTS.events,
+) -> int | None:
     """When the hand took ``ev``'s object: its last dwell where the object stood, after the
     previous put-down and before the object's place was seen empty (an arm reaching past can
     hide the emptied place for long), or the move's own pick-up if the hand was at the object
@@ -412,21 +419,23 @@ def _took_at(tr: Tracking, dwells: list[int], moves: list[Event], ev: Move) -> i
         tr.frames[i]
         for i in dwells
         if prev < tr.frames[i] <= ev.lift
-        and _at_pick(float(tr.hand_tip[i, 0]), float(tr.hand_tip[i, 1]), ev.src.blob)
+        and _at_pick(float(tr.hand_tip[i, 0]), float(tr.hand_tip[i, 1]), ev.src.blob, cfg)
     ]
     if at:
         return at[-1]
     took = _tip_near(tr, ev.grasp)
-    return ev.grasp if took is not None and _near(*took, ev.src.blob) else None
+    return ev.grasp if took is not None and _near(*took, ev.src.blob, cfg) else None
 
 
-def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Event]:
+def _split_stops(
+    tr: Tracking, dwells: list[int], moves: list[Event], cfg: EventsConfig = SCENE_DEFAULTS.events
+) -> list[Event]:
     """A move during which the hand, away from where the object was picked and where it came to
-    rest, stood still for :data:`PUT_DOWN_STOP_S` or longer is two moves: the object was put
+    rest, stood still for :attr:`EventsConfig.put_down_stop_s` or longer is two moves: the object was put
     down there (hidden under the hand) and picked up again.  Where it stood is the hand's place
     during the stop plus the object's offset from the hand at this move's pick-up and put-down;
     over a container it went into the container."""
-    stops = hand.stops(tr.hand_tip, tr.frames, tr.fps, max(tr.size), PUT_DOWN_STOP_S)
+    stops = hand.stops(tr.hand_tip, tr.frames, tr.fps, max(tr.size), cfg.put_down_stop_s)
     if not stops:
         return moves
     out: list[Event] = []
@@ -434,7 +443,7 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
         if not isinstance(ev, Move) or ev.src is None or ev.dst is None:
             out.append(ev)
             continue
-        begin = _took_at(tr, dwells, moves, ev)
+        begin = _took_at(tr, dwells, moves, ev, cfg)
         if begin is None:
             out.append(ev)  # the hand was not seen taking it: no carry to split
             continue
@@ -446,14 +455,14 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
                 continue
             tips = tr.hand_tip[i : j + 1]
             x, y = (float(v) for v in np.nanmedian(tips, axis=0))
-            if _at_pick(x, y, ev.src.blob):
+            if _at_pick(x, y, ev.src.blob, cfg):
                 continue
             # (no drawer action overlaps an accepted stop, so the drawer's state is the same
             # over the whole stop)
-            hide = _hiding_place(tr, ev.obj, x, y, f0)
+            hide = _hiding_place(tr, ev.obj, x, y, f0, cfg)
             behind = hide is not None and hide[1] == "behind"
-            if _near(x, y, ev.dst.blob) and not (
-                behind and _put_down_later(tr, dwells, f1, x, y, ev.dst)
+            if _near(x, y, ev.dst.blob, cfg) and not (
+                behind and _put_down_later(tr, dwells, f1, x, y, ev.dst, cfg)
             ):
                 continue  # the put-down itself (unless behind the box, then into it)
             if any(
@@ -484,13 +493,19 @@ def _split_stops(tr: Tracking, dwells: list[int], moves: list[Event]) -> list[Ev
             f"from where the {ev.obj} was picked and where it came to rest: put down {where} "
             "under the hand and picked up again"
         )
-        place = max(f1, _release_at(tr, dwells, f1, ev.dst))
+        place = max(f1, _release_at(tr, dwells, f1, ev.dst, cfg))
         out.extend([first, Move(ev.obj, f1, f1, place, max(place, ev.settle), back, ev.dst)])
     return out
 
 
 def _put_down_later(
-    tr: Tracking, dwells: list[int], after: int, x: float, y: float, dst: Rest
+    tr: Tracking,
+    dwells: list[int],
+    after: int,
+    x: float,
+    y: float,
+    dst: Rest,
+    cfg: EventsConfig = SCENE_DEFAULTS.events,
 ) -> bool:
     """Did the hand, after standing at (x, y) near where the object came to rest, dwell again
     closer to that place (before the object was confirmed there) — so that (x, y) was another

@@ -3,8 +3,9 @@
 A name's colour word (red, green, blue, purple, orange, yellow, white, brown, black) gives a hue
 prior; a name without one takes the catalog's colour (carrot orange, eggplant purple, corn and
 banana yellow, the drawer brown, ...).  Where colours collide, shape tells objects apart: every
-known shape has an approximate physical size (width along the table's x, depth, height — catalog
-knowledge, not ground truth of any task) from which the *relative* image size and the silhouette's
+known shape has a physical size (width along the table's x, depth, height — from the one object
+catalog, :mod:`longvil.catalog`, that the simulator builds its bodies from; not ground truth of any
+task) from which the *relative* image size and the silhouette's
 aspect follow, plus cues such as curvature (a banana is bent, an ear of corn is straight) and fill
 (how much of its bounding box a silhouette covers).
 
@@ -22,19 +23,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
+from longvil.catalog import GENERIC_SHAPES, OBJECTS, UNKNOWN_OBJECT, CatalogObject
 from longvil.domain import CATALOG, ObjectKind, canonical_name, object_kind
+from longvil.perception.config.scene import SCENE_DEFAULTS, AppearanceConfig
 
-#: OpenCV hue (0–180) of each chromatic colour word.
-HUES: dict[str, float] = {
-    "red": 179.0,
-    "orange": 12.0,
-    "brown": 14.0,
-    "yellow": 25.0,
-    "green": 50.0,
-    "blue": 110.0,
-    "purple": 141.0,
-    "pink": 165.0,
-}
+#: a guard against division by zero, not a threshold
+_EPS = 1e-6
+
+#: The chromatic colour words (their hues: :attr:`AppearanceConfig.prior_hue_hsv`).
+HUES: tuple[str, ...] = tuple(SCENE_DEFAULTS.appearance.prior_hue_hsv)
 ACHROMATIC = ("white", "black", "grey")
 COLOR_WORDS = (*HUES, *ACHROMATIC, "gray")
 
@@ -49,12 +46,12 @@ class ShapePrior:
     height: float
     #: width of the coloured silhouette at its bottom row, which is what a camera measures (thin
     #: tips, stems and leaves fall out of a colour mask; side faces and rims add to it)
-    seen_width: float = 0.0
+    seen_width: float
     #: silhouette measurements of the rendered objects seen from about 55° (0 = derive from
     #: the size): width / height of the bounding box, area / convex hull, area / bounding box
-    seen_aspect: float = 0.0
-    solidity: float = 0.96
-    fill: float = 0.85
+    seen_aspect: float
+    solidity: float
+    fill: float
     curved: bool = False
     round: bool = False
     container: bool = False
@@ -63,42 +60,44 @@ class ShapePrior:
     def apparent_width(self) -> float:
         return self.seen_width or self.width
 
-    def image_aspect(self, elevation: float = math.radians(55.0)) -> float:
-        """Width / height of the silhouette seen from a camera ``elevation`` above the table."""
+    def image_aspect(
+        self, elevation_deg: float = SCENE_DEFAULTS.appearance.camera_elevation_deg
+    ) -> float:
+        """Width / height of the silhouette seen from a camera ``elevation_deg`` above the table."""
         if self.seen_aspect:
             return self.seen_aspect
+        elevation = math.radians(elevation_deg)
         if self.round:
             return self.apparent_width / max(self.height, self.depth * math.sin(elevation))
         tall = self.depth * math.sin(elevation) + self.height * math.cos(elevation)
-        return self.apparent_width / max(tall, 1e-6)
+        return self.apparent_width / max(tall, _EPS)
 
-    def image_area(self, elevation: float = math.radians(55.0)) -> float:
-        """Relative silhouette area (m²)."""
-        tall = self.depth * math.sin(elevation) + self.height * math.cos(elevation)
-        fill = 0.55 if self.curved else (0.8 if self.round else 0.9)
-        return self.width * tall * fill
+    @classmethod
+    def of(cls, obj: CatalogObject) -> ShapePrior:
+        """The prior of a catalog object: its physical size and measured silhouette."""
+        width, depth, height = obj.size
+        cue = obj.silhouette
+        return cls(
+            width, depth, height, cue.seen_width, cue.seen_aspect, cue.solidity, cue.fill,
+            curved=cue.curved, round=cue.round, container=obj.is_container,
+        )  # fmt: skip
 
 
-#: Shapes of the LongVILBench objects (and a few generic words).
-SHAPES: dict[str, ShapePrior] = {
-    "cylinder": ShapePrior(0.048, 0.048, 0.06, 0.054, 0.75, 0.96, 0.81),
-    "cuboid": ShapePrior(0.072, 0.044, 0.044, 0.081, 1.27, 0.98, 0.95),
-    "hexagonal prism": ShapePrior(0.052, 0.045, 0.05, 0.061, 0.93, 0.96, 0.73),
-    "triangular prism": ShapePrior(0.06, 0.045, 0.035, 0.06, 1.09, 0.97, 0.85),
-    "cube": ShapePrior(0.05, 0.05, 0.05, 0.061, 0.87, 0.97, 0.91),
-    "block": ShapePrior(0.05, 0.05, 0.05, 0.058, 1.0, 0.96, 0.85),
-    "bowl": ShapePrior(0.136, 0.136, 0.05, 0.11, 1.2, 0.98, 0.77, round=True, container=True),
-    "box": ShapePrior(0.136, 0.136, 0.07, 0.171, 1.15, 0.98, 0.87, container=True),
-    "drawer": ShapePrior(0.19, 0.16, 0.09, 0.237, 1.29, 0.96, 0.86, container=True),
-    "banana": ShapePrior(0.124, 0.052, 0.034, 0.118, 2.47, 0.91, 0.71, curved=True),
-    "carrot": ShapePrior(0.116, 0.038, 0.038, 0.094, 2.45, 0.93, 0.65),
-    "chili": ShapePrior(0.10, 0.04, 0.028, 0.076, 2.18, 0.82, 0.60),
-    "corn": ShapePrior(0.112, 0.044, 0.044, 0.099, 2.18, 0.96, 0.87),
-    "eggplant": ShapePrior(0.104, 0.056, 0.056, 0.088, 1.67, 0.97, 0.82),
-    "tomato": ShapePrior(0.056, 0.056, 0.046, 0.057, 1.14, 0.84, 0.67, round=True),
-    "glass": ShapePrior(0.07, 0.07, 0.1, round=True, container=True),
-}
-DEFAULT_SHAPE = ShapePrior(0.05, 0.05, 0.05)
+def _shapes() -> dict[str, ShapePrior]:
+    out: dict[str, ShapePrior] = {}
+    for obj in OBJECTS.values():
+        out.setdefault(obj.shape, ShapePrior.of(obj))
+        if obj.shape == "cube":  # the generic word keeps its place in the longest-match order
+            out["block"] = GENERIC_BLOCK
+    return out
+
+
+#: A shape word for which the catalog has no object: a plain block.
+GENERIC_BLOCK = ShapePrior.of(GENERIC_SHAPES["block"])
+#: Shapes of the LongVILBench objects (from the catalog, :mod:`longvil.catalog`) and the generic
+#: ``block``, by shape word.
+SHAPES: dict[str, ShapePrior] = _shapes()
+DEFAULT_SHAPE = ShapePrior.of(UNKNOWN_OBJECT)
 
 
 @dataclass(frozen=True)
@@ -167,28 +166,32 @@ def shape_word(name: str) -> str:
     return "block"
 
 
-def appearance_from_name(name: str) -> Appearance:
+def appearance_from_name(
+    name: str, config: AppearanceConfig = SCENE_DEFAULTS.appearance
+) -> Appearance:
     """The prior appearance of ``name`` (before anything was seen)."""
     color = color_word(name)
     shape_name = shape_word(name)
-    hue = HUES.get(color)
+    hue = config.prior_hue_hsv.get(color)
     dark = color in ("brown", "black")
     return Appearance(
         name=name,
         color=color,
         hue=hue,
-        hue_tol=10.0,
-        sat_min=90.0 if hue is not None else 0.0,
-        val_min=25.0 if dark else 60.0,
-        val_max=170.0 if dark else 255.0,
+        hue_tol=config.prior_hue_tol_hsv,
+        sat_min=config.prior_sat_min_hsv if hue is not None else 0.0,
+        val_min=config.prior_val_min_dark_hsv if dark else config.prior_val_min_hsv,
+        val_max=config.prior_val_max_dark_hsv if dark else 255.0,
         shape_name=shape_name,
         shape=SHAPES.get(shape_name, DEFAULT_SHAPE),
         kind=object_kind(name),
     )
 
 
-def appearances_for(object_list: Sequence[str]) -> dict[str, Appearance]:
-    return {name: appearance_from_name(name) for name in object_list}
+def appearances_for(
+    object_list: Sequence[str], config: AppearanceConfig = SCENE_DEFAULTS.appearance
+) -> dict[str, Appearance]:
+    return {name: appearance_from_name(name, config) for name in object_list}
 
 
 def hue_distance(h: npt.ArrayLike, h0: float) -> npt.NDArray[np.float32]:
@@ -207,26 +210,45 @@ def circular_median_hue(hues: npt.NDArray[np.uint8]) -> float:
     return float(np.median(h))
 
 
-def learn(app: Appearance, pixels_hsv: npt.NDArray[np.uint8], area: float) -> Appearance:
+def learn(
+    app: Appearance,
+    pixels_hsv: npt.NDArray[np.uint8],
+    area: float,
+    config: AppearanceConfig = SCENE_DEFAULTS.appearance,
+) -> Appearance:
     """Adapt an appearance to the HSV ``pixels`` (N×3) of its silhouette in the video."""
     if len(pixels_hsv) == 0:
         return app
+    c = config
     sat = float(np.median(pixels_hsv[:, 1]))
     val = float(np.median(pixels_hsv[:, 2]))
-    lo_v = float(np.percentile(pixels_hsv[:, 2], 3))
-    hi_v = float(np.percentile(pixels_hsv[:, 2], 97))
+    lo_v = float(np.percentile(pixels_hsv[:, 2], c.learned_val_low_percentile))
+    hi_v = float(np.percentile(pixels_hsv[:, 2], c.learned_val_high_percentile))
     if not app.chromatic:
         return replace(app, learned=True, area=area, val=val, sat=sat)
     hue = circular_median_hue(pixels_hsv[:, 0])
-    spread = float(np.percentile(hue_distance(pixels_hsv[:, 0], hue), 90))
+    spread = float(
+        np.percentile(hue_distance(pixels_hsv[:, 0], hue), c.learned_hue_spread_percentile)
+    )
     dark = app.color in ("brown", "black")
+    sat_floor = c.learned_sat_min_dark_hsv if dark else c.learned_sat_min_hsv
     return replace(
         app,
         hue=hue,
-        hue_tol=float(np.clip(spread + 4.0, 6.0, 12.0)),
-        sat_min=float(max(60.0 if dark else 55.0, 0.55 * sat)),
-        val_min=float(max(20.0, 0.55 * lo_v)),
-        val_max=float(min(255.0, hi_v * 1.25 + 10.0)) if dark else 255.0,
+        hue_tol=float(
+            np.clip(
+                spread + c.learned_hue_tol_margin_hsv,
+                c.learned_hue_tol_min_hsv,
+                c.learned_hue_tol_max_hsv,
+            )
+        ),
+        sat_min=float(max(sat_floor, c.learned_sat_min_ratio * sat)),
+        val_min=float(max(c.learned_val_min_hsv, c.learned_val_min_ratio * lo_v)),
+        val_max=float(
+            min(255.0, hi_v * c.learned_val_max_dark_gain + c.learned_val_max_dark_margin_hsv)
+        )
+        if dark
+        else 255.0,
         learned=True,
         area=float(area),
         val=val,

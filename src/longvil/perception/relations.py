@@ -23,17 +23,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from longvil.domain import ObjectKind, Relation
+from longvil.perception.config.scene import SCENE_DEFAULTS, RelationsConfig
 from longvil.perception.segment import Blob
 from longvil.perception.tracking import Tracking
 
-#: A horizontal offset of the right size is 0.10 m; two objects closer than this stand on each
-#: other (seen on the table plane, a stacked object's bottom lies a few cm behind its base).
-TOP_MAX_DISTANCE = 0.075
-#: Where the silhouette test for *top* fails (the base's footprint is hidden by what stands on it,
-#: or the two merge), distance alone decides: placements beside a block are 10 cm off it (seen:
-#: 0.086–0.14 m), placements on one measure 0.00–0.055 m.
-TOP_NEAR = 0.068
-
+#: guards against division by zero, not thresholds
+_EPS = 1e-6
+_TINY = 1e-9
 
 SupportOf = tuple[str, str | None]
 
@@ -156,7 +152,7 @@ class Candidate:
             rel = Relation.RIGHT if dx > 0 else Relation.LEFT
         else:
             rel = Relation.FRONT if dy > 0 else Relation.BEHIND
-        axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, 1e-9)
+        axis = (max(abs(dx), abs(dy)) - min(abs(dx), abs(dy))) / max(d, _TINY)
         return Candidate(name, rel, d, dx, dy, axis)
 
     def describe(self) -> dict[str, Any]:
@@ -214,12 +210,9 @@ def _blob_at(tr: Tracking, name: str, frame: int) -> Blob | None:
     return None
 
 
-#: How far (m, on the table plane) from a container's centre a contained object can be seen: the
-#: bowl's floor is 11 cm across, the box's inside 12.6 cm square; a relational place is 10 cm off.
-INTO_RADIUS = {"round": 0.065, "square": 0.085}
-
-
-def container_centre(tr: Tracking, name: str) -> tuple[float, float] | None:
+def container_centre(
+    tr: Tracking, name: str, cfg: RelationsConfig = SCENE_DEFAULTS.relations
+) -> tuple[float, float] | None:
     """A container's centre on the table plane (from its first footprint)."""
     t = tr.tracks[name]
     if not t.rests:
@@ -227,18 +220,20 @@ def container_centre(tr: Tracking, name: str) -> tuple[float, float] | None:
     a = tr.appearances[name]
     b = t.rests[0].blob
     if a.shape.round:  # what a bowl shows best is its lit inside, near its floor
-        return tr.plane.to_table(b.cx, b.cy, 0.4 * a.shape.height)
+        return tr.plane.to_table(b.cx, b.cy, cfg.bowl_centre_height_frac * a.shape.height)
     return table_position(tr, name, b)
 
 
-def seen_position(tr: Tracking, name: str, b: Blob) -> tuple[float, float]:
+def seen_position(
+    tr: Tracking, name: str, b: Blob, cfg: RelationsConfig = SCENE_DEFAULTS.relations
+) -> tuple[float, float]:
     """Where an object stands, from its silhouette's centre at half its height — what is left to
     see of it when a container's wall hides its base."""
     a = tr.appearances[name]
-    return tr.plane.to_table(b.cx, b.cy, 0.5 * a.shape.height + 0.005)
+    return tr.plane.to_table(b.cx, b.cy, 0.5 * a.shape.height + cfg.seen_centre_lift_m)
 
 
-def _plane_scale(tr: Tracking, name: str) -> float:
+def _plane_scale(tr: Tracking, name: str, cfg: RelationsConfig = SCENE_DEFAULTS.relations) -> float:
     """How much the table plane stretches distances at a container: its silhouette's width at
     its base, measured on the plane, over its known width (1 where the plane is right; a
     perturbed camera makes the estimated plane 0.7-1.5x off).  Distances to the container's
@@ -248,16 +243,24 @@ def _plane_scale(tr: Tracking, name: str) -> float:
     left = tr.plane.to_table(float(b.x0), float(b.y1))
     right = tr.plane.to_table(float(b.x1), float(b.y1))
     measured = math.hypot(right[0] - left[0], right[1] - left[1])
-    return min(1.6, max(0.6, measured / max(1e-6, a.shape.apparent_width)))
+    return min(
+        cfg.plane_scale_max,
+        max(cfg.plane_scale_min, measured / max(_EPS, a.shape.apparent_width)),
+    )
 
 
 def _into(
-    tr: Tracking, obj: str, b: Blob, frame: int, only: str | None = None
+    tr: Tracking,
+    obj: str,
+    b: Blob,
+    frame: int,
+    only: str | None = None,
+    cfg: RelationsConfig = SCENE_DEFAULTS.relations,
 ) -> tuple[str, float] | None:
     """The container holding ``b``, with a margin (0–1: how far inside the limit it is);
     ``only`` restricts the test to one container."""
     best: tuple[str, float] | None = None
-    po = seen_position(tr, obj, b)
+    po = seen_position(tr, obj, b, cfg)
     for name, t in tr.tracks.items():
         a = tr.appearances[name]
         if name == obj or not a.shape.container or not t.rests:
@@ -273,26 +276,26 @@ def _into(
             x0, y0, x1, y1 = (float(v) for v in box)
             wx, wy = (x1 - x0) / 2.0, (y1 - y0) / 2.0
             depth = 1.0 - max(abs(b.cx - (x0 + wx)) / wx, abs(b.cy - (y0 + wy)) / wy)
-            if depth > 0.1 and (best is None or depth > best[1]):
+            if depth > cfg.into_drawer_depth_min and (best is None or depth > best[1]):
                 best = (name, depth)
             continue
-        pc = container_centre(tr, name)
+        pc = container_centre(tr, name, cfg)
         if pc is None:
             continue
         d = math.hypot(po[0] - pc[0], po[1] - pc[1])
         if not a.shape.round:  # a bowl's rim gives no clean base width to measure
-            d /= _plane_scale(tr, name)
-        limit = INTO_RADIUS["round" if a.shape.round else "square"]
+            d /= _plane_scale(tr, name, cfg)
+        limit = cfg.into_radius_round_m if a.shape.round else cfg.into_radius_square_m
         if d >= limit:
             continue
         if not a.shape.round:
             # seen over a wall, an object behind the box shows only its top, high on the box
             cb = t.rests[0].blob
-            if b.y1 < cb.y0 + 0.22 * cb.height:
+            if b.y1 < cb.y0 + cfg.box_wall_top_frac * cb.height:
                 continue
             # what is inside has its base hidden by the near wall: a silhouette reaching below
             # the box's stands in front of it
-            if b.y1 > cb.y1 + 0.08 * cb.height:
+            if b.y1 > cb.y1 + cfg.box_front_frac * cb.height:
                 continue
         margin = (limit - d) / limit
         if best is None or margin > best[1]:
@@ -301,7 +304,13 @@ def _into(
 
 
 def _top(
-    tr: Tracking, world: World, obj: str, b: Blob, frame: int, only: str | None = None
+    tr: Tracking,
+    world: World,
+    obj: str,
+    b: Blob,
+    frame: int,
+    only: str | None = None,
+    cfg: RelationsConfig = SCENE_DEFAULTS.relations,
 ) -> tuple[str, float] | None:
     """The block ``b`` stands on, with a margin (0–1); ``only`` restricts the test to one block."""
     po = table_position(tr, obj, b)
@@ -318,17 +327,18 @@ def _top(
         if rb is None:
             continue
         overlap_x = min(b.x1, rb.x1) - max(b.x0, rb.x0)
-        if overlap_x < 0.5 * min(b.width, rb.width):
+        if overlap_x < cfg.top_overlap_min * min(b.width, rb.width):
             continue
         # its bottom edge rests on the block's top face: inside the block's silhouette
         inside = (b.y1 - rb.y0) / max(1.0, float(rb.height))
-        if not 0.1 <= inside <= 0.95:
+        if not cfg.top_inside_min <= inside <= cfg.top_inside_max:
             continue
         pr = table_position(tr, name, rb)
         d = math.hypot(po[0] - pr[0], po[1] - pr[1])
-        if d > TOP_MAX_DISTANCE:
+        limit = cfg.top_max_distance_m
+        if d > limit:
             continue
-        margin = min(1.0, (TOP_MAX_DISTANCE - d) / TOP_MAX_DISTANCE + 0.5 * min(inside, 0.6))
+        margin = min(1.0, (limit - d) / limit + 0.5 * min(inside, cfg.top_inside_bonus_cap))
         if best is None or margin > best[1]:
             best = (name, margin)
     return best
@@ -353,56 +363,48 @@ def horizontal_candidates(
     return out
 
 
-#: A stacked object's silhouette bottom is seen on or behind its base's (on the table plane it
-#: lies up to 5 cm behind, at most 2.4 cm in front, over the development seeds); one more than
-#: this in front of a block stands on the table in front of it, however near.
-TOP_FRONT_MAX = 0.04
-
-
-#: A stacked object's silhouette bottom lies on the block's top face, inside the block's
-#: silhouette or just above it (at most 0.24 of the object's height above its top edge over the
-#: development seeds); one clearly above it, with table between them in the image, stands
-#: behind the block (seen: 0.42-0.55).
-TOP_GAP_MAX = 0.33
-
-
-def _stands_on(tr: Tracking, c: Candidate, b: Blob, frame: int) -> bool:
+def _stands_on(
+    tr: Tracking, c: Candidate, b: Blob, frame: int, cfg: RelationsConfig = SCENE_DEFAULTS.relations
+) -> bool:
     """Too close to a block to stand beside it, neither in front of it nor clearly above its
     silhouette in the image: it stands on it."""
     if not (
         tr.appearances[c.name].kind is ObjectKind.BLOCK
-        and c.distance_m < TOP_NEAR
-        and c.dy_m <= TOP_FRONT_MAX
+        and c.distance_m < cfg.top_near_m
+        and c.dy_m <= cfg.top_front_max_m
     ):
         return False
     rb = _blob_at(tr, c.name, frame)
-    return rb is None or rb.y0 - b.y1 <= TOP_GAP_MAX * b.height
+    return rb is None or rb.y0 - b.y1 <= cfg.top_gap_max * b.height
 
 
-#: Two references this close in distance (ratio) are a tie, broken by the axis margin when
-#: the farther one is this much better aligned with an axis.
-TIE_RATIO = 1.15
-TIE_AXIS_GAIN = 0.3
-
-
-def _better_aligned(cands: list[Candidate]) -> Candidate | None:
+def _better_aligned(
+    cands: list[Candidate], cfg: RelationsConfig = SCENE_DEFAULTS.relations
+) -> Candidate | None:
     """A candidate nearly as near as the nearest and much better aligned with an axis."""
     first = cands[0]
-    ties = [c for c in cands[1:] if c.distance_m <= TIE_RATIO * first.distance_m]
+    ties = [c for c in cands[1:] if c.distance_m <= cfg.tie_ratio * first.distance_m]
     if not ties:
         return None
     best = max(ties, key=lambda c: c.axis_margin)
-    return best if best.axis_margin >= first.axis_margin + TIE_AXIS_GAIN else None
+    return best if best.axis_margin >= first.axis_margin + cfg.tie_axis_gain else None
 
 
-def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgement:
+def judge(
+    tr: Tracking,
+    world: World,
+    obj: str,
+    b: Blob,
+    frame: int,
+    cfg: RelationsConfig = SCENE_DEFAULTS.relations,
+) -> Judgement:
     """Reference and relation of ``obj`` standing as ``b`` at ``frame``."""
     details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}
-    into = _into(tr, obj, b, frame)
+    into = _into(tr, obj, b, frame, cfg=cfg)
     if into is not None:
         name, depth = into
         return Judgement(obj, frame, Relation.INTO, name, depth, "into", [], details)
-    top = _top(tr, world, obj, b, frame)
+    top = _top(tr, world, obj, b, frame, cfg=cfg)
     if top is not None:
         name, margin = top
         return Judgement(obj, frame, Relation.TOP, name, margin, "top", [], details)
@@ -410,32 +412,48 @@ def judge(tr: Tracking, world: World, obj: str, b: Blob, frame: int) -> Judgemen
     if not cands:
         return Judgement(obj, frame, None, None, 0.0, "none", [], details)
     first = cands[0]
-    if _stands_on(tr, first, b, frame):
-        margin = (TOP_NEAR - first.distance_m) / TOP_NEAR
+    if _stands_on(tr, first, b, frame, cfg):
+        margin = (cfg.top_near_m - first.distance_m) / cfg.top_near_m
         return Judgement(obj, frame, Relation.TOP, first.name, margin, "top-near", cands, details)
-    rival = _better_aligned(cands)
+    rival = _better_aligned(cands, cfg)
     if rival is not None:
         # a near tie on distance: a placement is made along one axis of its reference, so the
         # reference the offset runs along wins over the one it runs diagonally from
         details["tie_broken_by_axis"] = {"nearest": first.name, "chosen": rival.name}
         cands = [rival, *[c for c in cands if c is not rival]]
         first = rival
-    ratio = cands[1].distance_m / max(first.distance_m, 1e-9) if len(cands) > 1 else 9.0
-    margin = min(1.0, max(0.0, (ratio - 1.0) / 0.4)) * min(1.0, first.axis_margin / 0.5)
+    ratio = (
+        cands[1].distance_m / max(first.distance_m, _TINY)
+        if len(cands) > 1
+        else cfg.lone_reference_ratio
+    )
+    margin = min(1.0, max(0.0, (ratio - 1.0) / cfg.ratio_margin_span)) * min(
+        1.0, first.axis_margin / cfg.axis_margin_span
+    )
     details["reference_ratio"] = round(ratio, 2)
     return Judgement(obj, frame, first.relation, first.name, margin, "horizontal", cands, details)
 
 
-def relation_to(tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: str) -> Judgement:
+def relation_to(
+    tr: Tracking,
+    world: World,
+    obj: str,
+    b: Blob,
+    frame: int,
+    ref: str,
+    cfg: RelationsConfig = SCENE_DEFAULTS.relations,
+) -> Judgement:
     """The relation of ``obj`` (standing as ``b`` at ``frame``) to one given reference: inside
     it, on top of it, or the dominant table axis of the offset from it (with the axis margin)."""
     details: dict[str, Any] = {"position_m": [round(v, 3) for v in table_position(tr, obj, b)]}
     if ref not in tr.tracks or ref == obj:
         return Judgement(obj, frame, None, ref, 0.0, "none", [], details)
-    into = _into(tr, obj, b, frame, only=ref)
+    into = _into(tr, obj, b, frame, only=ref, cfg=cfg)
     if into is not None:
         return Judgement(obj, frame, Relation.INTO, ref, into[1], "into", [], details)
-    top = _top(tr, World({**world.supports, ref: ("table", None)}), obj, b, frame, only=ref)
+    top = _top(
+        tr, World({**world.supports, ref: ("table", None)}), obj, b, frame, only=ref, cfg=cfg
+    )
     if top is not None:
         return Judgement(obj, frame, Relation.TOP, ref, top[1], "top", [], details)
     rb = _blob_at(tr, ref, frame)
@@ -446,8 +464,8 @@ def relation_to(tr: Tracking, world: World, obj: str, b: Blob, frame: int, ref: 
         details["problem"] = f"the {ref} is not seen at rest"
         return Judgement(obj, frame, None, ref, 0.0, "none", [], details)
     cand = Candidate.between(ref, table_position(tr, obj, b), table_position(tr, ref, rb))
-    if _stands_on(tr, cand, b, frame) and not world.has_on_top(ref):
-        margin = (TOP_NEAR - cand.distance_m) / TOP_NEAR
+    if _stands_on(tr, cand, b, frame, cfg) and not world.has_on_top(ref):
+        margin = (cfg.top_near_m - cand.distance_m) / cfg.top_near_m
         return Judgement(obj, frame, Relation.TOP, ref, margin, "top-near", [cand], details)
-    margin = min(1.0, cand.axis_margin / 0.5)
+    margin = min(1.0, cand.axis_margin / cfg.axis_margin_span)
     return Judgement(obj, frame, cand.relation, ref, margin, "horizontal", [cand], details)

@@ -22,12 +22,18 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception.config.scene import SCENE_DEFAULTS, TableConfig
 from longvil.perception.segment import Image, Mask
 
-#: Assumed vertical field of view (degrees) — the synthetic camera's, and a phone's in landscape.
-DEFAULT_VFOV = 42.0
-#: Camera pitch below the horizon when no vanishing point is found (degrees).
-DEFAULT_PITCH = 55.0
+#: Assumed vertical field of view (degrees): :attr:`TableConfig.vertical_fov_deg`'s default.
+DEFAULT_VFOV = SCENE_DEFAULTS.table.vertical_fov_deg
+#: Camera pitch below the horizon when no vanishing point is found (degrees; the default of
+#: :attr:`TableConfig.default_pitch_deg`).
+DEFAULT_PITCH = SCENE_DEFAULTS.table.default_pitch_deg
+#: numerical guards (a ray at the horizon; a point at the camera's height), not thresholds
+_EPS = 1e-6
+_MIN_RAY = 0.05
+_PARALLEL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -54,8 +60,9 @@ class TablePlane:
         focal: float | None = None,
         vp: tuple[float, float] | None = None,
         edges: dict[str, tuple[float, float]] | None = None,
+        vfov_deg: float = DEFAULT_VFOV,
     ) -> TablePlane:
-        f = focal or (height / 2.0) / math.tan(math.radians(DEFAULT_VFOV) / 2.0)
+        f = focal or (height / 2.0) / math.tan(math.radians(vfov_deg) / 2.0)
         fwd = forward / np.linalg.norm(forward)
         cam_up = np.array([0.0, -1.0, 0.0])
         up = cam_up - float(cam_up @ fwd) * fwd
@@ -74,10 +81,16 @@ class TablePlane:
         )
 
     @staticmethod
-    def default(width: int, height: int, pitch_deg: float = DEFAULT_PITCH) -> TablePlane:
+    def default(
+        width: int, height: int, pitch_deg: float = DEFAULT_PITCH, vfov_deg: float = DEFAULT_VFOV
+    ) -> TablePlane:
         p = math.radians(pitch_deg)
         return TablePlane.from_forward(
-            width, height, np.array([0.0, -math.sin(p), math.cos(p)]), "default pitch"
+            width,
+            height,
+            np.array([0.0, -math.sin(p), math.cos(p)]),
+            "default pitch",
+            vfov_deg=vfov_deg,
         )
 
     @property
@@ -96,9 +109,9 @@ class TablePlane:
         )
         up = np.array(self.up)
         down = -float(up @ d)
-        if down <= 1e-6:  # at or above the horizon: clamp far away
-            down = 1e-6
-        t = max(0.05, 1.0 - z / self.metres_per_unit) / down
+        if down <= _EPS:  # at or above the horizon: clamp far away
+            down = _EPS
+        t = max(_MIN_RAY, 1.0 - z / self.metres_per_unit) / down
         p = t * d
         x = float(np.array(self.right) @ p) * self.metres_per_unit
         y = -float(np.array(self.forward) @ p) * self.metres_per_unit
@@ -112,7 +125,7 @@ class TablePlane:
             - np.array(self.forward) * (y / m)
             + np.array(self.up) * (z / m - 1.0)
         )
-        if p[2] <= 1e-6:
+        if p[2] <= _EPS:
             return math.nan, math.nan
         return (
             float(self.width / 2.0 + self.focal * p[0] / p[2]),
@@ -138,25 +151,27 @@ class TablePlane:
         }
 
 
-def table_region(rgb: Image) -> Mask:
+def table_region(rgb: Image, config: TableConfig = SCENE_DEFAULTS.table) -> Mask:
     """The table: the region of table-coloured pixels around the bottom centre of the picture
     (objects on it are filled in)."""
+    c = config
     h, w = rgb.shape[:2]
     lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
-    patch = lab[int(h * 0.55) : int(h * 0.95), int(w * 0.2) : int(w * 0.8)].reshape(-1, 3)
+    (r0, r1), (c0, c1) = c.patch_rows_frac, c.patch_cols_frac
+    patch = lab[int(h * r0) : int(h * r1), int(w * c0) : int(w * c1)].reshape(-1, 3)
     ref = np.median(patch, axis=0)
     mad = np.median(np.abs(patch - ref), axis=0) + 1.0
-    tol_l = max(22.0, 4.0 * float(mad[0]))
-    tol_c = max(10.0, 4.0 * float(max(mad[1], mad[2])))
+    tol_l = max(c.lightness_tol_min, c.tol_mad * float(mad[0]))
+    tol_c = max(c.chroma_tol_min, c.tol_mad * float(max(mad[1], mad[2])))
     dl = np.abs(lab[..., 0] - ref[0])
     dc = np.hypot(lab[..., 1] - ref[1], lab[..., 2] - ref[2])
     like = ((dl <= tol_l) & (dc <= tol_c)).astype(np.uint8)
-    k = max(3, (w // 80) | 1)
+    k = max(c.close_kernel_min_px, (w // c.close_kernel_divisor) | 1)
     like = cv2.morphologyEx(like, cv2.MORPH_CLOSE, np.ones((k, k), np.uint8))
     n, lab_i, stats, _ = cv2.connectedComponentsWithStats(like)
     if n <= 1:
         return np.ones((h, w), dtype=bool)
-    seed = lab_i[int(h * 0.85), w // 2]
+    seed = lab_i[int(h * c.seed_row_frac), w // 2]
     if seed == 0:
         seed = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     region = (lab_i == seed).astype(np.uint8)
@@ -169,59 +184,66 @@ def table_region(rgb: Image) -> Mask:
 
 
 def _fit_line(
-    ys: npt.NDArray[np.float64], xs: npt.NDArray[np.float64]
+    ys: npt.NDArray[np.float64],
+    xs: npt.NDArray[np.float64],
+    config: TableConfig = SCENE_DEFAULTS.table,
 ) -> tuple[float, float] | None:
     """Robust x = a*y + b through boundary points."""
-    if len(ys) < 8 or float(ys.max() - ys.min()) < 10:
+    c = config
+    if len(ys) < c.line_min_points or float(ys.max() - ys.min()) < c.line_min_span_px:
         return None
     keep = np.ones(len(ys), dtype=bool)
     a, b = 0.0, 0.0
-    for _ in range(4):
-        if keep.sum() < 6:
+    for _ in range(c.line_iterations):
+        if keep.sum() < c.line_min_kept:
             return None
         a, b = np.polyfit(ys[keep], xs[keep], 1)
         res = np.abs(xs - (a * ys + b))
-        thr = max(1.5, 2.5 * float(np.median(res[keep])))
+        thr = max(c.line_residual_min_px, c.line_residual_median * float(np.median(res[keep])))
         keep = res <= thr
-    if keep.sum() < 0.5 * len(ys):
+    if keep.sum() < c.line_min_kept_frac * len(ys):
         return None
     return float(a), float(b)
 
 
-def estimate_table_plane(rgb: Image) -> tuple[TablePlane, Mask]:
+def estimate_table_plane(
+    rgb: Image, config: TableConfig = SCENE_DEFAULTS.table
+) -> tuple[TablePlane, Mask]:
     """The table plane from the outline of the table in a (hand-free) frame."""
+    c = config
     h, w = rgb.shape[:2]
-    region = table_region(rgb)
+    region = table_region(rgb, c)
     rows = np.arange(h)
     has = region.any(axis=1)
     left = np.where(has, region.argmax(axis=1), -1)
     right = np.where(has, w - 1 - region[:, ::-1].argmax(axis=1), -1)
     edges: dict[str, tuple[float, float]] = {}
-    margin = 3
+    margin = c.edge_margin_px
+    hw = c.edge_slope_half_window_rows
     for side, xs in (("left", left), ("right", right)):
-        ok = has & (xs > margin) & (xs < w - 1 - margin) & (rows > 2)
+        ok = has & (xs > margin) & (xs < w - 1 - margin) & (rows >= margin)
         # where the far edge of the table turns the outline sideways the boundary runs flat:
         # keep only steep stretches (side edges)
         xf = xs.astype(np.float64)
         slope = np.full(h, np.inf)
-        slope[3:-3] = (xf[6:] - xf[:-6]) / 6.0
-        ok &= np.abs(slope) <= 1.5
-        ok[3:-3] &= ok[:-6] & ok[6:]
-        line = _fit_line(rows[ok].astype(np.float64), xs[ok].astype(np.float64))
+        slope[hw:-hw] = (xf[2 * hw :] - xf[: -2 * hw]) / (2.0 * hw)
+        ok &= np.abs(slope) <= c.edge_slope_max
+        ok[hw:-hw] &= ok[: -2 * hw] & ok[2 * hw :]
+        line = _fit_line(rows[ok].astype(np.float64), xs[ok].astype(np.float64), c)
         if line is not None:
             edges[side] = line
-    plane = TablePlane.default(w, h)
+    plane = TablePlane.default(w, h, c.default_pitch_deg, c.vertical_fov_deg)
     if "left" in edges and "right" in edges:
         (al, bl), (ar, br) = edges["left"], edges["right"]
         # left edge leans right going up (x grows as y shrinks): al < 0 < ar for a camera in front
-        if al - ar < -1e-3 or al - ar > 1e-3:
+        if al - ar < -_PARALLEL or al - ar > _PARALLEL:
             vy = (br - bl) / (al - ar)
             vx = al * vy + bl
             if vy < 0 and al < 0 < ar and -w <= vx <= 2 * w:
-                f = (h / 2.0) / math.tan(math.radians(DEFAULT_VFOV) / 2.0)
+                f = (h / 2.0) / math.tan(math.radians(c.vertical_fov_deg) / 2.0)
                 fwd = np.array([(vx - w / 2.0) / f, (vy - h / 2.0) / f, 1.0])
                 pitch = math.degrees(math.atan2(-fwd[1], 1.0))
-                if 20.0 <= pitch <= 85.0:
+                if c.pitch_min_deg <= pitch <= c.pitch_max_deg:
                     plane = TablePlane.from_forward(
                         w, h, fwd, "vanishing point of the table's side edges", f, (vx, vy), edges
                     )

@@ -1,8 +1,9 @@
-"""One catalog of sizes, colours and physical roles for the 14 LongVILBench objects.
+"""The simulator's view of the object catalog (:mod:`longvil.catalog`), and the table's layout.
 
 The synthetic-task sampler's plausibility checks (free targets, containers big enough, stable
-stacks), the PyBullet scene (:mod:`longvil.sim.scene`) and the demonstrator all read this table, so
-what the sampler accepts is what the scene can hold.  No PyBullet here.
+stacks), the PyBullet scene (:mod:`longvil.sim.scene`) and the demonstrator all read
+:data:`SPECS` (built from the one catalog that perception reads too), so what the sampler accepts
+is what the scene can hold.  No PyBullet here.
 
 Frame (the published table frame, also the PyBullet world frame): metres, table top at z = 0,
 front = +y (towards the camera), behind = −y (towards the demonstrator), left = −x, right = +x.
@@ -16,76 +17,19 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from enum import StrEnum
 
-from longvil.domain import CATALOG, ObjectKind, canonical_name
+from longvil.catalog import (
+    ALIASES,
+    OBJECTS,
+    RGBA,
+    CatalogObject,
+    DrawerGeometry,
+    Interior,
+    ObjectKind,
+    Shape,
+)
+from longvil.domain import canonical_name
 from longvil.errors import ConfigError
-
-RGBA = tuple[float, float, float, float]
-
-
-class Shape(StrEnum):
-    CYLINDER = "cylinder"
-    CUBOID = "cuboid"
-    HEXAGONAL_PRISM = "hexagonalprism"
-    TRIANGULAR_PRISM = "triangularprism"
-    CUBE = "cube"
-    BOWL = "bowl"
-    BOX = "box"
-    DRAWER = "drawer"
-    BANANA = "banana"
-    CARROT = "carrot"
-    CHILI = "chili"
-    CORN = "corn"
-    EGGPLANT = "eggplant"
-    TOMATO = "tomato"
-
-
-@dataclass(frozen=True)
-class Interior:
-    """The usable inside of a container, relative to the container's origin.
-
-    ``round``: a bowl (``hx == hy`` is the usable radius); otherwise a rectangle of half extents
-    (``hx``, ``hy``).  Contents rest with their bottom at ``floor_z``; ``max_height`` is the tallest
-    content that fits (the drawer must still close over it).
-    """
-
-    hx: float
-    hy: float
-    floor_z: float
-    max_height: float
-    round: bool = False
-    #: centre of the usable area relative to the origin (the drawer's: relative to the closed tray)
-    cx: float = 0.0
-    cy: float = 0.0
-
-
-@dataclass(frozen=True)
-class DrawerGeometry:
-    """A drawer unit: a carcass (base) and one tray on a prismatic joint along +y.
-
-    The tray slides out towards the camera (+y) by up to ``travel``; its handle is on the tray's
-    front panel (the +y face).  All offsets are relative to the unit's origin (the carcass centre).
-    """
-
-    carcass_half: tuple[float, float, float]
-    wall: float
-    tray_half: tuple[float, float, float]
-    tray_centre: tuple[float, float, float]
-    travel: float
-    handle_half: tuple[float, float, float]
-    handle_offset: tuple[float, float, float]
-    interior: Interior
-
-    def handle_position(self, extension: float) -> tuple[float, float, float]:
-        """The handle's centre relative to the unit origin, the tray pulled out by ``extension``."""
-        x, y, z = self.handle_offset
-        return (x, y + extension, z)
-
-    def open_footprint(self) -> tuple[float, float, float, float]:
-        """(x0, y0, x1, y1) relative to the origin: the floor the unit and its open tray cover."""
-        hx, hy, _ = self.carcass_half
-        return (-hx, -hy, hx, self.handle_offset[1] + self.handle_half[1] + self.travel)
 
 
 @dataclass(frozen=True)
@@ -129,95 +73,18 @@ class ObjectSpec:
         return self.interior is not None and self.drawer is None
 
 
-_BOWL_HALF = (0.068, 0.068, 0.025)
-_BOX_HALF = (0.068, 0.068, 0.035)
-_BOX_WALL = 0.005
+def _spec(o: CatalogObject) -> ObjectSpec:
+    assert o.body is not None, o.name
+    b = o.body
+    return ObjectSpec(
+        o.name, o.kind, b.mesh, b.rgba, o.half, b.mass, flat_top=b.flat_top,
+        stackable=b.stackable, movable=b.movable, interior=b.interior, drawer=b.drawer,
+        accent=b.accent,
+    )  # fmt: skip
 
-# The tray's usable floor is the part that clears the carcass when the drawer is open.
-_DRAWER = DrawerGeometry(
-    carcass_half=(0.095, 0.08, 0.045),
-    wall=0.007,
-    tray_half=(0.085, 0.072, 0.03),
-    tray_centre=(0.0, 0.004, -0.008),
-    travel=0.12,
-    handle_half=(0.032, 0.007, 0.006),
-    handle_offset=(0.0, 0.087, 0.0),
-    interior=Interior(hx=0.078, hy=0.05, floor_z=-0.033, max_height=0.055, cy=0.018),
-)
 
-SPECS: dict[str, ObjectSpec] = {
-    s.name: s
-    for s in (
-        ObjectSpec(
-            "red cylinder", ObjectKind.BLOCK, Shape.CYLINDER, (0.86, 0.09, 0.10, 1.0),
-            (0.024, 0.024, 0.03), 0.04, flat_top=True, stackable=True,
-        ),
-        ObjectSpec(
-            "green cuboid", ObjectKind.BLOCK, Shape.CUBOID, (0.42, 0.78, 0.16, 1.0),
-            (0.036, 0.022, 0.022), 0.05, flat_top=True, stackable=True,
-        ),
-        ObjectSpec(
-            "blue hexagonalprism", ObjectKind.BLOCK, Shape.HEXAGONAL_PRISM, (0.16, 0.36, 0.86, 1.0),
-            (0.026, 0.0225, 0.025), 0.04, flat_top=True, stackable=True,
-        ),
-        ObjectSpec(
-            "purple triangularprism", ObjectKind.BLOCK, Shape.TRIANGULAR_PRISM,
-            (0.52, 0.18, 0.72, 1.0), (0.03, 0.0225, 0.0175), 0.03, flat_top=False, stackable=True,
-        ),
-        ObjectSpec(
-            "orange cube", ObjectKind.BLOCK, Shape.CUBE, (1.0, 0.48, 0.05, 1.0),
-            (0.025, 0.025, 0.025), 0.05, flat_top=True, stackable=True,
-        ),
-        ObjectSpec(
-            "white bowl", ObjectKind.CONTAINER, Shape.BOWL, (0.97, 0.97, 0.96, 1.0), _BOWL_HALF, 0.15,
-            movable=False,
-            interior=Interior(hx=0.055, hy=0.055, floor_z=-0.019, max_height=0.08, round=True),
-        ),
-        ObjectSpec(
-            "blue box", ObjectKind.CONTAINER, Shape.BOX, (0.12, 0.42, 0.85, 1.0), _BOX_HALF, 0.2,
-            movable=False,
-            interior=Interior(
-                hx=_BOX_HALF[0] - _BOX_WALL, hy=_BOX_HALF[1] - _BOX_WALL,
-                floor_z=-_BOX_HALF[2] + _BOX_WALL, max_height=0.08,
-            ),
-        ),
-        ObjectSpec(
-            "drawer", ObjectKind.DRAWER, Shape.DRAWER, (0.45, 0.24, 0.04, 1.0), _DRAWER.carcass_half,
-            2.0, movable=False, interior=_DRAWER.interior, drawer=_DRAWER,
-            accent=(0.16, 0.16, 0.17, 1.0),
-        ),
-        ObjectSpec(
-            "banana", ObjectKind.VEGETABLE, Shape.BANANA, (0.96, 0.83, 0.22, 1.0),
-            (0.062, 0.026, 0.017), 0.08, accent=(0.3, 0.3, 0.1, 1.0),
-        ),
-        ObjectSpec(
-            "carrot", ObjectKind.VEGETABLE, Shape.CARROT, (0.98, 0.45, 0.08, 1.0),
-            (0.058, 0.019, 0.019), 0.06, accent=(0.22, 0.55, 0.16, 1.0),
-        ),
-        ObjectSpec(
-            "chili", ObjectKind.VEGETABLE, Shape.CHILI, (0.82, 0.06, 0.07, 1.0),
-            (0.05, 0.02, 0.014), 0.03, accent=(0.2, 0.5, 0.14, 1.0),
-        ),
-        ObjectSpec(
-            "corn", ObjectKind.VEGETABLE, Shape.CORN, (0.98, 0.82, 0.3, 1.0),
-            (0.056, 0.022, 0.022), 0.08, accent=(0.45, 0.66, 0.25, 1.0),
-        ),
-        ObjectSpec(
-            "eggplant", ObjectKind.VEGETABLE, Shape.EGGPLANT, (0.36, 0.12, 0.42, 1.0),
-            (0.052, 0.028, 0.028), 0.09, accent=(0.2, 0.45, 0.15, 1.0),
-        ),
-        ObjectSpec(
-            "tomato", ObjectKind.VEGETABLE, Shape.TOMATO, (0.88, 0.1, 0.08, 1.0),
-            (0.028, 0.028, 0.023), 0.07, accent=(0.18, 0.45, 0.14, 1.0),
-        ),
-    )
-}  # fmt: skip
-
-# Colours keep clear of skin chromaticity (r−g > 0.035, 0.26 ≤ g ≤ 0.37, b ≥ 0.10 of R+G+B): the
-# hand is found by its colour.  Hence the drawer's walnut stain is saturated (b < 0.06).
-
-#: The published name ``box`` is the blue box.
-ALIASES: dict[str, str] = {"box": "blue box"}
+#: The simulator's view of the catalog (:data:`longvil.catalog.OBJECTS`): every object with a body.
+SPECS: dict[str, ObjectSpec] = {n: _spec(o) for n, o in OBJECTS.items() if o.body is not None}
 
 #: Where fixtures and free objects may stand (x0, y0, x1, y1): targets of relational places must
 #: lie inside, with their whole footprint.
@@ -276,10 +143,25 @@ def specs_of(names: Iterable[str]) -> dict[str, ObjectSpec]:
     return {n: spec_of(n) for n in names}
 
 
-def _check_catalog() -> None:
-    for name, spec in SPECS.items():
-        entry = CATALOG[name]
-        assert entry.kind is spec.kind, name
-
-
-_check_catalog()
+__all__ = [
+    "ALIASES",
+    "ARM_BASE_XY",
+    "CLEARANCE",
+    "INITIAL_REGION",
+    "MAX_STACK",
+    "REACH_MAX",
+    "REACH_MIN",
+    "RGBA",
+    "SPECS",
+    "TABLE_CENTRE",
+    "TABLE_HALF",
+    "WORKSPACE",
+    "DrawerGeometry",
+    "Interior",
+    "ObjectSpec",
+    "Shape",
+    "rect_within_reach",
+    "spec_of",
+    "specs_of",
+    "within_reach",
+]
