@@ -264,7 +264,7 @@ def analyse(
         _kept(_frames_of(video, frames, stride, scene.analysis.max_side_px), store)
     )
     it = _with_progress(frames_in, count, show)
-    tr = track(it, list(objects), fps, count, stride, scale)
+    tr = track(it, list(objects), fps, count, stride, scale, scene)
     notes = list(tr.notes)
     planned = plan_events(tr, manipulation_events(tr, scene.events), notes, scene)
     return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes, store.frames)

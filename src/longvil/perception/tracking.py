@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from longvil.perception import hand
 from longvil.perception.colour import ColourCast, estimate_cast
+from longvil.perception.config.scene import SCENE_DEFAULTS, SceneConfig
 from longvil.perception.detect import Detection, detect_objects
 from longvil.perception.objects import Appearance, appearances_for, hue_distance, learn
 from longvil.perception.segment import (
@@ -379,13 +380,15 @@ class Tracker:
         frame_count: int,
         stride: int,
         scale: float,
+        scene: SceneConfig = SCENE_DEFAULTS,
     ) -> None:
+        self.scene = scene
         self.objects = list(object_list)
         self.fps = fps
         self.frame_count = frame_count
         self.stride = stride
         self.scale = scale
-        self.apps = appearances_for(self.objects)
+        self.apps = appearances_for(self.objects, scene.appearance)
         self.notes: list[str] = []
         self.frames: list[int] = []
         self.tips: list[tuple[float, float]] = []
@@ -422,7 +425,7 @@ class Tracker:
         self.params = TrackerParams(
             self.fps, self.stride, max(60, (h * w) // 500), max(2, round(w / 120))
         )
-        plane, table = estimate_table_plane(rgb)
+        plane, table = estimate_table_plane(rgb, self.scene.table)
         self.table_val = float(np.median(hsv[..., 2][table])) if table.any() else 180.0
         self.bg_skin = dilate(skin_mask(hsv), 2)
         self.bg_dark = dilate(sleeve_mask(hsv), 2)
@@ -432,7 +435,7 @@ class Tracker:
             self.bg_dark,
             OccluderParams(self.params.min_skin_area, self.params.dilate_px),
         )
-        dets, obj_scale, notes = detect_objects(hsv, self.apps, plane, table, occ)
+        dets, obj_scale, notes = detect_objects(hsv, self.apps, plane, table, occ, self.scene)
         self.notes += notes
         self.obj_scale = obj_scale
         self.plane = plane.with_scale(obj_scale)
@@ -442,7 +445,7 @@ class Tracker:
             d = dets.get(name)
             if d is not None:
                 pix = hsv[d.blob.y0 : d.blob.y1, d.blob.x0 : d.blob.x1][d.blob.mask]
-                self.apps[name] = learn(a, pix, float(d.blob.area))
+                self.apps[name] = learn(a, pix, float(d.blob.area), self.scene.appearance)
         self.groups = _groups(self.apps)
         self.group_list = list(self.groups.values())
         self._gindex = {g.key: i for i, g in enumerate(self.group_list)}
@@ -483,7 +486,9 @@ class Tracker:
         self._carcass_rows = max(1, b.height // 4)
         # a closed unit is wider than tall in the picture (top and front faces); an open one
         # shows the tray below it too
-        ratio = b.aspect / max(1e-6, self.apps[d.name].shape.image_aspect())
+        ratio = b.aspect / max(
+            1e-6, self.apps[d.name].shape.image_aspect(self.scene.appearance.camera_elevation_deg)
+        )
         self.drawer_open_at_start = bool(ratio < 0.85)
         self._drawer_state = self.drawer_open_at_start
         self.drawer_boxes["open" if self.drawer_open_at_start else "closed"] = (
@@ -499,7 +504,7 @@ class Tracker:
         if not self.started:
             # the video's colour cast, from the table of the first (hand-free) frame: every
             # colour from here on is judged with it removed
-            self.colour = estimate_cast(rgb, table_region(rgb))
+            self.colour = estimate_cast(rgb, table_region(rgb, self.scene.table))
         rgb = self.colour.apply(rgb)
         hsv = to_hsv(rgb)
         if not self.started:
@@ -1169,9 +1174,11 @@ def track(
     frame_count: int,
     stride: int,
     scale: float,
+    scene: SceneConfig = SCENE_DEFAULTS,
 ) -> Tracking:
-    """Track ``object_list`` through ``(video frame, analysed RGB frame)`` pairs, in order."""
-    tracker = Tracker(object_list, fps, frame_count, stride, scale)
+    """Track ``object_list`` through ``(video frame, analysed RGB frame)`` pairs, in order
+    (``scene``: the thresholds of detection, appearance and the table plane)."""
+    tracker = Tracker(object_list, fps, frame_count, stride, scale, scene)
     for idx, rgb in frames:
         tracker.feed(idx, rgb)
     return tracker.finish()
