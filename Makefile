@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.longvil-installed
 
-.PHONY: setup test test-all check format demo clean browser-deps
+.PHONY: setup test test-all check format demo clean browser-deps vision-docs
 
 setup: $(STAMP)
 
@@ -35,6 +35,10 @@ check: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/ruff format --check src tests benchmarks
 	$(VENV)/bin/mypy
+
+# Regenerate docs/vision.md's tables of the vision thresholds from VisionConfig's fields.
+vision-docs: setup
+	$(PY) -m longvil.perception.config --write docs/vision.md
 
 format: setup
 	$(VENV)/bin/ruff format src tests benchmarks
