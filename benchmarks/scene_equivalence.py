@@ -30,7 +30,9 @@ def _videos() -> list[tuple[str, Path, tuple[str, ...]]]:
     from longvil.jsonio import read_json
 
     out: list[tuple[str, Path, tuple[str, ...]]] = []
-    sample = ROOT.parent / "shared" / "longvilbench_sample" / "level2" / "level2_6_blockmanipulation_5"
+    sample = (
+        ROOT.parent / "shared" / "longvilbench_sample" / "level2" / "level2_6_blockmanipulation_5"
+    )
     video = sample / "level2_6_blockmanipulation_5_clean.mp4"
     if video.is_file():
         task = read_json(sample / "level2_6_blockmanipulation_5.json")
