@@ -5,8 +5,9 @@ Each field's unit is in its name (``_px`` analysed-frame pixels, ``_m`` metres o
 plane, ``_s`` seconds of video, ``_deg`` degrees; ``_hsv`` OpenCV HSV units — hue 0–180,
 saturation and value 0–255) or in its description, which also says what the number decides and
 the measurement it was set from.  The defaults are the values every regression test in
-``tests/perception/`` was run with; where a description names no other measurement the value was
-set by hand on the development videos and is held by those tests.
+``tests/perception/`` was run with.  A description that names no commit or measurement is a
+value from the backend's first version (commit ab50ba9), set by hand on the development videos
+with no measurement recorded; the regression tests hold it.
 """
 
 from __future__ import annotations
@@ -325,7 +326,7 @@ class RelationsConfig(_Group):
     )  # fmt: skip
     box_front_frac: float = Field(
         0.08, description="A silhouette reaching this fraction of the box's height below the "
-        "box's stands in front of it."
+        "box's stands in front of it (commit bf8d4ee)."
     )  # fmt: skip
     bowl_centre_height_frac: float = Field(
         0.4, description="A bowl's centre is seen at this fraction of its height (its lit inside)."
