@@ -202,11 +202,12 @@ def test_harness_is_below_the_methods() -> None:
 
 
 def test_the_kernel_is_pure() -> None:
-    """``domain``, ``program/`` and ``world/`` import nothing of longvil's but each other and
-    the error types."""
-    kernel = ("longvil.domain", "longvil.program", "longvil.world", "longvil.errors")
+    """``domain``, ``program/``, ``world/`` and the object ``catalog`` import nothing of
+    longvil's but each other and the error types."""
+    pure = ("longvil.domain", "longvil.catalog", "longvil.program", "longvil.world")
+    kernel = (*pure, "longvil.errors")
     bad = []
-    for prefix in ("longvil.domain", "longvil.program", "longvil.world"):
+    for prefix in pure:
         for module, edges in GRAPH.items():
             if module == prefix or module.startswith(prefix + "."):
                 bad += [
