@@ -15,7 +15,7 @@ from typing import Any
 
 from longvil.bench import html as H
 from longvil.bench.dataset import BenchSample
-from longvil.bench.metrics import METRICS, Evaluation, aggregate, evaluate
+from longvil.bench.metrics import Evaluation, aggregate, evaluate, metric_columns
 from longvil.bench.report import PAPER_LEVELS
 from longvil.bench.runner import FAILURE_FILE, RUN_FILE
 from longvil.io_utils import atomic_write_text
@@ -39,18 +39,25 @@ def _levels(methods: Sequence[Method]) -> list[str]:
     return list(PAPER_LEVELS) + sorted(present - set(PAPER_LEVELS), key=int)
 
 
-#: the columns of each level group: the three metrics and how many samples they average
-COLUMNS = (*METRICS, "n")
+def _columns(evals: Sequence[Evaluation]) -> list[str]:
+    """The metric columns of ``evals`` (one mode): the registered metrics, an optional one
+    (execution success) where some method's samples have it."""
+    if not evals:
+        return []
+    return metric_columns([s for ev in evals for s in ev.samples], evals[0].mode)
 
 
 def level_condition_table(methods: Sequence[Method], mode: str) -> str:
-    """Level × condition, one row per method and condition; each group has an ``n`` column:
-    the samples its means average (official mode leaves out what upstream drops)."""
+    """Level × condition, one row per method and condition; each group has the registered
+    metrics and an ``n`` column: the samples its means average (official mode leaves out what
+    upstream drops)."""
     levels = _levels(methods)
     groups = [f"Level {lvl}" for lvl in levels] + ["Total"]
+    metrics = _columns([m.strict if mode == "strict" else m.official for m in methods])
+    columns = [*metrics, "n"]
     header = [
-        [("Method", 1), ("Condition", 1)] + [(g, len(COLUMNS)) for g in groups],
-        [("", 1), ("", 1)] + [(m, 1) for _ in groups for m in COLUMNS],
+        [("Method", 1), ("Condition", 1)] + [(g, len(columns)) for g in groups],
+        [("", 1), ("", 1)] + [(m, 1) for _ in groups for m in columns],
     ]
     digits = 3 if mode == "official" else 4
     rows: list[list[object]] = []
@@ -61,10 +68,10 @@ def level_condition_table(methods: Sequence[Method], mode: str) -> str:
             subset = [s for s in ev.samples if cond in ("all", s.condition)]
             row: list[object] = [m.name, cond]
             for lvl in levels:
-                agg = aggregate([s for s in subset if str(s.level) == lvl], ev.mode)
-                row += [_fmt(agg[k], digits) for k in METRICS] + [agg["n"]]
-            agg = aggregate(subset, ev.mode)
-            row += [_fmt(agg[k], digits) for k in METRICS] + [agg["n"]]
+                agg = aggregate([s for s in subset if str(s.level) == lvl], ev.mode, metrics)
+                row += [_fmt(agg[k], digits) for k in metrics] + [agg["n"]]
+            agg = aggregate(subset, ev.mode, metrics)
+            row += [_fmt(agg[k], digits) for k in metrics] + [agg["n"]]
             rows.append(row)
     return H.table(header, rows, left_cols=2)
 
@@ -117,16 +124,17 @@ def left_out_note(methods: Sequence[Method], mode: str) -> str:
 
 def class_table(methods: Sequence[Method]) -> str:
     classes = sorted({s.task_class for m in methods for s in m.strict.samples})
+    metrics = _columns([m.strict for m in methods])
     header = [
-        [("Method", 1)] + [(c, len(METRICS)) for c in classes],
-        [("", 1)] + [(k, 1) for _ in classes for k in METRICS],
+        [("Method", 1)] + [(c, len(metrics)) for c in classes],
+        [("", 1)] + [(k, 1) for _ in classes for k in metrics],
     ]
     rows = []
     for m in methods:
         row: list[object] = [m.name]
         for c in classes:
-            agg = aggregate([s for s in m.strict.samples if s.task_class == c], "strict")
-            row += [_fmt(agg[k]) for k in METRICS]
+            agg = aggregate([s for s in m.strict.samples if s.task_class == c], "strict", metrics)
+            row += [_fmt(agg[k]) for k in metrics]
         rows.append(row)
     return H.table(header, rows)
 
@@ -210,6 +218,7 @@ def worst_samples(m: Method, out_dir: Path, n: int = 12) -> str:
     ranked = sorted(
         m.strict.samples, key=lambda s: (s.SMS or 0.0, s.EMA or 0.0, s.FSA or 0.0, s.id)
     )
+    metrics = _columns([m.strict])
     rows, classes = [], []
     for s in ranked[:n]:
         key = f"{s.id}_{s.condition}"
@@ -218,22 +227,10 @@ def worst_samples(m: Method, out_dir: Path, n: int = 12) -> str:
         if run_report.is_file():
             href = os.path.relpath(run_report, out_dir)
             link = f'<a href="{H.esc(href)}">{H.esc(key)}</a>'
-        rows.append(
-            [
-                link,
-                s.level,
-                s.horizon,
-                _fmt(s.EMA, 2),
-                _fmt(s.FSA, 2),
-                _fmt(s.SMS, 3),
-                H.esc(s.status),
-                H.esc(s.detail[:200]),
-            ]
-        )
+        cells = [_fmt(s.scores.get(k), 3 if k == "SMS" else 2) for k in metrics]
+        rows.append([link, s.level, s.horizon, *cells, H.esc(s.status), H.esc(s.detail[:200])])
         classes.append("bad" if s.status != "ok" or (s.SMS or 0) < 0.5 else "")
-    return H.table(
-        ["sample", "level", "T", "EMA", "FSA", "SMS", "status", "detail"], rows, classes, raw=True
-    )
+    return H.table(["sample", "level", "T", *metrics, "status", "detail"], rows, classes, raw=True)
 
 
 def _latest(rec: dict[str, Any]) -> dict[str, Any]:

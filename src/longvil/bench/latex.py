@@ -1,4 +1,5 @@
-"""The paper's main table in LaTeX: Level 1 / 2 / 3 / Total × EMA, FSA, SMS, one row per method.
+"""The paper's main table in LaTeX: Level 1 / 2 / 3 / Total × EMA, FSA, SMS (and any other metric
+the summaries hold, as :func:`~longvil.bench.report.metric_columns` finds them), one row per method.
 
 A pure function of ``(name, summary)`` rows (``summary`` as in ``eval --json``) and, optionally,
 the paper's published rows (:mod:`longvil.bench.paper`), printed above the user's as the paper
@@ -15,8 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from longvil.bench.metrics import METRICS
-from longvil.bench.paper import GROUPS, PaperRow
+from longvil.bench.paper import GROUPS, PAPER_METRICS, PaperRow
+from longvil.bench.report import metric_columns
 
 Row = tuple[str, Mapping[str, Any]]
 
@@ -42,18 +43,18 @@ def escape(text: str) -> str:
 @dataclass(frozen=True)
 class _Line:
     name: str
-    texts: list[str]  # 12 printed cells ('--' where there is no value)
+    texts: list[str]  # groups × metrics printed cells ('--' where there is no value)
     values: list[float | None]
 
 
-def _user_line(name: str, summary: Mapping[str, Any], digits: int) -> _Line:
+def _user_line(name: str, summary: Mapping[str, Any], metrics: Sequence[str], digits: int) -> _Line:
     texts: list[str] = []
     values: list[float | None] = []
     for g in GROUPS:
         group = (
             summary.get("overall", {}) if g == "total" else summary.get("by_level", {}).get(g, {})
         )
-        for m in METRICS:
+        for m in metrics:
             v = group.get(m)
             if v is None:
                 texts.append("--")
@@ -64,14 +65,25 @@ def _user_line(name: str, summary: Mapping[str, Any], digits: int) -> _Line:
     return _Line(name, texts, values)
 
 
-def _paper_line(row: PaperRow) -> _Line:
-    texts = [row.cells[g][i] for g in GROUPS for i in range(len(METRICS))]
-    return _Line(row.name, texts, [float(t) for t in texts])
+def _paper_line(row: PaperRow, metrics: Sequence[str]) -> _Line:
+    """A published row; ``--`` under a metric the paper does not report."""
+    texts: list[str] = []
+    values: list[float | None] = []
+    for g in GROUPS:
+        for m in metrics:
+            if m in PAPER_METRICS:
+                text = row.cells[g][PAPER_METRICS.index(m)]
+                texts.append(text)
+                values.append(float(text))
+            else:
+                texts.append("--")
+                values.append(None)
+    return _Line(row.name, texts, values)
 
 
-def _best(lines: Sequence[_Line]) -> list[float | None]:
+def _best(lines: Sequence[_Line], width: int) -> list[float | None]:
     best: list[float | None] = []
-    for j in range(len(GROUPS) * len(METRICS)):
+    for j in range(width):
         vals = [ln.values[j] for ln in lines if ln.values[j] is not None]
         best.append(max(v for v in vals if v is not None) if vals else None)
     return best
@@ -86,21 +98,23 @@ def _render(line: _Line, best: Sequence[float | None]) -> str:
 
 def latex_tabular(rows: Sequence[Row], paper: Sequence[PaperRow] = (), digits: int = 4) -> str:
     """The ``tabular`` alone: a group header, the metric header, the paper's rows, the user's."""
-    mine = [_user_line(n, s, digits) for n, s in rows]
-    theirs = [_paper_line(r) for r in paper]
-    best = _best(mine + theirs)
-    ncols = 1 + len(GROUPS) * len(METRICS)
+    metrics = metric_columns(rows)
+    k = len(metrics)
+    mine = [_user_line(n, s, metrics, digits) for n, s in rows]
+    theirs = [_paper_line(r, metrics) for r in paper]
+    best = _best(mine + theirs, len(GROUPS) * k)
+    ncols = 1 + len(GROUPS) * k
     groups = " & ".join(
-        rf"\multicolumn{{3}}{{c}}{{\textbf{{{'Total' if g == 'total' else 'Level ' + g}}}}}"
+        rf"\multicolumn{{{k}}}{{c}}{{\textbf{{{'Total' if g == 'total' else 'Level ' + g}}}}}"
         for g in GROUPS
     )
-    clines = " ".join(rf"\cline{{{2 + 3 * i}-{4 + 3 * i}}}" for i in range(len(GROUPS)))
+    clines = " ".join(rf"\cline{{{2 + k * i}-{1 + k * (i + 1)}}}" for i in range(len(GROUPS)))
     out = [
-        r"\begin{tabular}{l" + "ccc" * len(GROUPS) + "}",
+        r"\begin{tabular}{l" + "c" * k * len(GROUPS) + "}",
         r"\hline",
         rf"\textbf{{Method}} & {groups} \\",
         clines,
-        " & " + " & ".join(list(METRICS) * len(GROUPS)) + r" \\",
+        " & " + " & ".join(list(metrics) * len(GROUPS)) + r" \\",
         r"\hline",
     ]
     if theirs:

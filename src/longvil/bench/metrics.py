@@ -22,53 +22,71 @@ from typing import Any, Literal
 import numpy as np
 
 from longvil.bench.dataset import BenchSample, TaskSample
+from longvil.bench.scorers import ScoreContext, scorers_for
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
 from longvil.jsonio import JsonInputError, read_json
 from longvil.program.compile import actions_of_text, parse_atomic_action
 from longvil.program.dsl import join_blocks
-from longvil.world.official import UpstreamUndefined, score_official
+from longvil.world.official import OfficialScore, UpstreamUndefined, score_official
 from longvil.world.strict import StrictWorld, WorldState, state_differences
 
 log = logging.getLogger(__name__)
 
 Mode = Literal["strict", "official"]
 MODES: tuple[Mode, ...] = ("strict", "official")
-METRICS = ("EMA", "FSA", "SMS")
 
 RESULT_FILE = "Result.json"
 
 
 @dataclass
 class SampleScore:
+    """One sample's scores: ``scores`` maps each registered metric of the mode
+    (:mod:`longvil.bench.scorers`) to its value, ``None`` where it does not apply."""
+
     id: str
     condition: str
     level: int
     task_class: str
-    EMA: float | None
-    SMS: float | None
-    FSA: float | None
+    scores: dict[str, float | None]
     status: str
     detail: str = ""
     horizon: int = 0  # atomic actions in the ground truth
+
+    @property
+    def EMA(self) -> float | None:
+        return self.scores.get("EMA")
+
+    @property
+    def SMS(self) -> float | None:
+        return self.scores.get("SMS")
+
+    @property
+    def FSA(self) -> float | None:
+        return self.scores.get("FSA")
 
     @property
     def counted(self) -> bool:
         return self.EMA is not None
 
     def to_json(self) -> dict[str, Any]:
+        # EMA, SMS, FSA first, in the order scores.json has always had; then the others
+        core = {k: self.scores.get(k) for k in _SAMPLE_CORE}
+        extra = {k: v for k, v in self.scores.items() if k not in _SAMPLE_CORE}
         return {
             "id": self.id,
             "condition": self.condition,
             "level": self.level,
             "class": self.task_class,
-            "EMA": self.EMA,
-            "SMS": self.SMS,
-            "FSA": self.FSA,
+            **core,
+            **extra,
             "status": self.status,
             "detail": self.detail,
             "horizon": self.horizon,
         }
+
+
+_SAMPLE_CORE = ("EMA", "SMS", "FSA")
 
 
 # --------------------------------------------------------------------------------------------
@@ -241,45 +259,47 @@ def score_sample(
     mode: Mode,
     ref_cache: dict[str, Reference] | None = None,
 ) -> SampleScore:
+    """Every registered metric of ``mode`` (:func:`~longvil.bench.scorers.scorers_for`) on one
+    sample; its status and detail come from the mode's own outcome."""
     task = sample.task
     cache = ref_cache if ref_cache is not None else {}
     if task.id not in cache:
         cache[task.id] = reference_of(task)
     ref = cache[task.id]
-
-    def result(
-        ema: float | None, sms: float | None, fsa: float | None, status: str, detail: str
-    ) -> SampleScore:
-        return SampleScore(
-            task.id,
-            sample.condition,
-            task.level,
-            task.task_class,
-            ema,
-            sms,
-            fsa,
-            status,
-            detail,
-            len(ref.actions),
-        )
-
+    strict: StrictOutcome | None = None
+    official: OfficialScore | None = None
     if mode == "strict":
-        out = score_strict(task, pred_path, ref)
-        return result(out.EMA, out.SMS, out.FSA, out.status, out.detail)
-    if pred_path is None:
-        return result(None, None, None, "missing", f"no {RESULT_FILE}")
-    try:
+        strict = score_strict(task, pred_path, ref)
+        status, detail = strict.status, strict.detail
+    elif pred_path is None:
+        status, detail = "missing", f"no {RESULT_FILE}"
+    else:
         try:
-            pred = read_prediction(pred_path)
-        except PredictionUnreadable as exc:
-            raise UpstreamUndefined(str(exc)) from None
-        s = score_official(task.raw, pred)
-    except UpstreamUndefined as exc:
-        what = "loops forever" if exc.hang else "raises"
-        return result(
-            None, None, None, "undefined_upstream", f"upstream evaluate.py {what}: {exc.reason}"
-        )
-    return result(s.EMA, s.SMS, s.FSA, "ok", "; ".join(s.diffs))
+            try:
+                pred = read_prediction(pred_path)
+            except PredictionUnreadable as exc:
+                raise UpstreamUndefined(str(exc)) from None
+            official = score_official(task.raw, pred)
+            status, detail = "ok", "; ".join(official.diffs)
+        except UpstreamUndefined as exc:
+            what = "loops forever" if exc.hang else "raises"
+            status, detail = "undefined_upstream", f"upstream evaluate.py {what}: {exc.reason}"
+    ctx = ScoreContext(sample, mode, pred_path, ref, status, strict, official)
+    scores: dict[str, float | None] = {}
+    for scorer in scorers_for(mode):
+        value = scorer.score(task, ctx)
+        if value is not None or not scorer.optional:  # an optional one only where it applies
+            scores[scorer.label] = value
+    return SampleScore(
+        task.id,
+        sample.condition,
+        task.level,
+        task.task_class,
+        scores,
+        status,
+        detail,
+        len(ref.actions),
+    )
 
 
 @dataclass
@@ -308,20 +328,45 @@ def _mean(values: list[float], mode: Mode) -> float | None:
     return float(np.round(m, 3)) if mode == "official" else m
 
 
-def aggregate(scores: Iterable[SampleScore], mode: Mode) -> dict[str, Any]:
+def aggregate(
+    scores: Iterable[SampleScore], mode: Mode, columns: Sequence[str] | None = None
+) -> dict[str, Any]:
+    """The mean of each metric over the counted samples that have a value for it (``None``
+    when none has), and ``n``, the counted samples.  ``columns``: these metrics (default: the
+    columns of :func:`metric_columns` over ``scores``)."""
     counted = [s for s in scores if s.counted]
-    out: dict[str, Any] = {k: _mean([float(getattr(s, k)) for s in counted], mode) for k in METRICS}
+    cols = metric_columns(counted, mode) if columns is None else columns
+    out: dict[str, Any] = {}
+    for k in cols:
+        values = [s.scores.get(k) for s in counted]
+        out[k] = _mean([float(v) for v in values if v is not None], mode)
     out["n"] = len(counted)
     return out
 
 
+def metric_columns(scores: Iterable[SampleScore], mode: Mode) -> list[str]:
+    """The registered metrics of ``mode`` in column order; an ``optional`` one (execution
+    success) only when some sample has a value for it."""
+    scored = list(scores)
+    return [
+        s.label
+        for s in scorers_for(mode)
+        if not s.optional or any(x.scores.get(s.label) is not None for x in scored)
+    ]
+
+
 def summarize(scores: Sequence[SampleScore], mode: Mode) -> dict[str, Any]:
+    columns = metric_columns(scores, mode)
+
     def group(key: str) -> dict[str, Any]:
         keys = sorted({str(getattr(s, key)) for s in scores})
-        return {k: aggregate([s for s in scores if str(getattr(s, key)) == k], mode) for k in keys}
+        return {
+            k: aggregate([s for s in scores if str(getattr(s, key)) == k], mode, columns)
+            for k in keys
+        }
 
     return {
-        "overall": aggregate(scores, mode),
+        "overall": aggregate(scores, mode, columns),
         "by_level": group("level"),
         "by_condition": group("condition"),
         "by_class": group("task_class"),

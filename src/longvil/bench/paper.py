@@ -14,9 +14,9 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from longvil.bench.metrics import METRICS
-
 GROUPS = ("1", "2", "3", "total")
+#: the paper's metrics, in the order of its cells
+PAPER_METRICS = ("EMA", "FSA", "SMS")
 
 
 class PaperRow(BaseModel):
@@ -24,13 +24,15 @@ class PaperRow(BaseModel):
     cells: dict[str, list[str]]  # group → [EMA, FSA, SMS] as printed
 
     def value(self, group: str, metric: str) -> float:
-        return float(self.cells[group][METRICS.index(metric)])
+        return float(self.cells[group][PAPER_METRICS.index(metric)])
 
     def summary(self) -> dict[str, Any]:
         """The row as an ``eval --json`` summary (by_level / overall), numbers as floats."""
         return {
-            "by_level": {g: {m: self.value(g, m) for m in METRICS} for g in GROUPS if g != "total"},
-            "overall": {m: self.value("total", m) for m in METRICS},
+            "by_level": {
+                g: {m: self.value(g, m) for m in PAPER_METRICS} for g in GROUPS if g != "total"
+            },
+            "overall": {m: self.value("total", m) for m in PAPER_METRICS},
         }
 
 

@@ -1,7 +1,8 @@
 """Report tables: pure functions of evaluation summaries.
 
 The main table is shaped like the paper's (column groups Level 1 / Level 2 / Level 3 / Total, each
-EMA, FSA, SMS; one row per method).  :func:`markdown_table` and :func:`text_table` render the same
+EMA, FSA, SMS — and any other metric the summaries hold, :func:`metric_columns`; one row per
+method).  :func:`markdown_table` and :func:`text_table` render the same
 cells from ``(name, summary)`` pairs, where ``summary`` is the ``summary`` object of ``eval --json``.
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from longvil.bench.metrics import METRICS
+from longvil.bench.scorers import summary_columns
 
 PAPER_LEVELS = ("1", "2", "3")
 
@@ -22,6 +23,16 @@ def _levels(rows: Sequence[Row]) -> list[str]:
     return list(PAPER_LEVELS) + sorted(extra - set(PAPER_LEVELS), key=int)
 
 
+#: the columns of a table of no summary at all
+DEFAULT_COLUMNS = ("EMA", "FSA", "SMS")
+
+
+def metric_columns(rows: Sequence[Row]) -> list[str]:
+    """The metric columns of ``rows``: every metric their summaries hold, in the registered
+    column order (:func:`~longvil.bench.scorers.summary_columns`)."""
+    return summary_columns(summary for _, summary in rows) or list(DEFAULT_COLUMNS)
+
+
 def _fmt(value: Any, digits: int) -> str:
     return "–" if value is None else f"{float(value):.{digits}f}"
 
@@ -29,14 +40,15 @@ def _fmt(value: Any, digits: int) -> str:
 def table_cells(rows: Sequence[Row], digits: int = 4) -> tuple[list[str], list[list[str]]]:
     """Group names (``Level 1`` … ``Total``) and, per row, the method name and its cells."""
     levels = _levels(rows)
+    metrics = metric_columns(rows)
     groups = [f"Level {lvl}" for lvl in levels] + ["Total"]
     body: list[list[str]] = []
     for name, summary in rows:
         cells = [name]
         for lvl in levels:
             group = summary.get("by_level", {}).get(lvl, {})
-            cells += [_fmt(group.get(m), digits) for m in METRICS]
-        cells += [_fmt(summary.get("overall", {}).get(m), digits) for m in METRICS]
+            cells += [_fmt(group.get(m), digits) for m in metrics]
+        cells += [_fmt(summary.get("overall", {}).get(m), digits) for m in metrics]
         body.append(cells)
     return groups, body
 
@@ -48,7 +60,7 @@ def markdown_table(rows: Sequence[Row], digits: int = 4) -> str:
     ``Level 1 EMA``, ``Level 1 FSA`` … ``Total SMS`` (a second row of EMA/FSA/SMS would be
     rendered as the first row of the body)."""
     groups, body = table_cells(rows, digits)
-    head = ["Method"] + [f"{g} {m}" for g in groups for m in METRICS]
+    head = ["Method"] + [f"{g} {m}" for g in groups for m in metric_columns(rows)]
     lines = [
         "| " + " | ".join(head) + " |",
         "|" + "|".join([":---"] + [":---:"] * (len(head) - 1)) + "|",
@@ -60,11 +72,12 @@ def markdown_table(rows: Sequence[Row], digits: int = 4) -> str:
 def text_table(rows: Sequence[Row], digits: int = 4) -> str:
     """The same table for a terminal, aligned with spaces."""
     groups, body = table_cells(rows, digits)
+    metrics = metric_columns(rows)
     width = max(6, digits + 2)
     name_w = max([len("Method")] + [len(r[0]) for r in body])
-    group_w = len(METRICS) * (width + 1) - 1
+    group_w = len(metrics) * (width + 1) - 1
     line1 = " " * name_w + "  " + " ".join(g.center(group_w) for g in groups)
-    line2 = "Method".ljust(name_w) + "  " + " ".join(m.rjust(width) for m in METRICS * len(groups))
+    line2 = "Method".ljust(name_w) + "  " + " ".join(m.rjust(width) for m in metrics * len(groups))
     rule = "-" * len(line2)
     out = [line1.rstrip(), line2, rule]
     for r in body:
