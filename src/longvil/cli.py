@@ -6,7 +6,6 @@ Exit codes: 0 success, 2 bad input (one clear line on stderr, no traceback), 1 i
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 from collections.abc import Callable, Sequence
@@ -22,6 +21,7 @@ from longvil.outpaths import check_output_dir, check_output_file, error_of, writ
 if TYPE_CHECKING:
     from longvil.agent.outputs import ImitationResult
     from longvil.config import PipelineConfig
+    from longvil.sim.execute import Execution
 
 log = logging.getLogger("longvil")
 
@@ -659,6 +659,18 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument(
+        "--execute",
+        action="store_true",
+        help="then run each Result.json on the simulated arm: execution.json per sample and "
+        "the execution success (ES) in the scores; resumed, it executes finished samples "
+        "that have no execution.json",
+    )
+    r.add_argument(
+        "--execute-video",
+        action="store_true",
+        help="with --execute, also record execution.mp4 per sample (slow: rendering)",
+    )
     _add_pipeline_options(r)
     r.set_defaults(handler=_run_bench)
     add_download(bsub)
@@ -670,7 +682,8 @@ def _run_bench(args: argparse.Namespace) -> int:
     from longvil.bench.hub import resolve_data
     from longvil.bench.pred_scores import score_finished
     from longvil.bench.report import counts_line, text_table
-    from longvil.bench.runner import run_benchmark
+    from longvil.bench.runner import SampleFn, run_benchmark
+    from longvil.execution_step import ExecutingSample
     from longvil.methods import MethodSample
 
     if args.keyframes:
@@ -687,15 +700,24 @@ def _run_bench(args: argparse.Namespace) -> int:
         log.warning("%d sample(s) have no video file and are not run", len(samples) - len(runnable))
     if not runnable:
         raise LongvilError(f"{args.data}: no sample has its video (nothing to run)")
-    fn = MethodSample(args.method, config)
+    if args.execute_video and not args.execute:
+        raise LongvilError("--execute-video is for --execute")
+    if args.execute:
+        from longvil.execution_step import check_executable
+
+        require("longvil bench run --execute", "longvil.sim._pybullet")
+        check_executable(runnable)
+    method_fn = MethodSample(args.method, config)
+    fn: SampleFn = ExecutingSample(method_fn, args.execute_video) if args.execute else method_fn
     record = {
         "method": args.method,
-        "method_details": fn.details,
+        "method_details": method_fn.details,
         "data": str(args.data),
         "conditions": list(args.condition),
         "levels": args.levels,
         "limit": args.limit,
         "jobs": args.jobs,
+        **({"execute": True, "execute_video": args.execute_video} if args.execute else {}),
         "pipeline": config.model_dump(mode="json"),
     }
     summary = run_benchmark(
@@ -720,8 +742,10 @@ def _run_bench(args: argparse.Namespace) -> int:
         print(f"scores of all {len(ev.samples)} finished video(s) in {args.out}:")
     print(text_table([(ev.name, ev.summary)]), end="")
     print(counts_line(ev.counts, ev.mode))
+    executed = ", execution.json" if args.execute else ""
     print(
-        f"wrote {args.out}/<id>_<condition>/Result.json, {args.out}/run.json, {args.out}/scores.json"
+        f"wrote {args.out}/<id>_<condition>/Result.json{executed}, {args.out}/run.json, "
+        f"{args.out}/scores.json"
     )
     return 0
 
@@ -1053,47 +1077,18 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.set_defaults(handler=_run_execute)
 
 
-def _print_execution(result: object) -> None:
-    from longvil.sim.execute import Execution
-
-    assert isinstance(result, Execution)
-    n_done = sum(s.ok for s in result.steps)
-    matches = "null" if result.matches_symbolic is None else str(result.matches_symbolic).lower()
-    print(
-        f"{result.task}: ok={str(result.ok).lower()} matches_symbolic={matches} "
-        f"({n_done}/{result.planned_actions} actions, {result.sim_seconds:.1f} s simulated, "
-        f"{result.wall_seconds:.1f} s wall)"
-    )
-    for e in result.errors:
-        where = f"line {e.line}: " if e.line is not None else ""
-        print(f"  error ({e.kind}): {where}{e.message}")
-    if result.reason is not None:
-        print(f"  not compared with the strict world: {result.reason}")
-    for d in result.differences:
-        print(f"  differs from the strict world: {d}")
-
-
 def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
     size: tuple[int, int], fps: float, progress: bool = True,
-) -> object:  # fmt: skip
-    from longvil.io_utils import atomic_write_text
-    from longvil.progress import progress_bar
-    from longvil.sim.execute import execute_program, load_execution_task, read_program
+) -> Execution:  # fmt: skip
+    from longvil.execution_step import execute_file, write_execution
+    from longvil.sim.execute import load_execution_task
 
     task = load_execution_task(task_path)
-    text = read_program(program)
-    with progress_bar(desc="executing", unit="action", enabled=progress) as bar:
-
-        def on_action(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
-
-        result = execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
+    result = execute_file(task, program, video=video, size=size, fps=fps, progress=progress)
     if json_path is not None:
-        text = json.dumps(result.to_json(), indent=2, ensure_ascii=False, allow_nan=False)
         with writing(json_path):
-            atomic_write_text(json_path, text + "\n")
+            write_execution(json_path, task, result)
     return result
 
 
@@ -1107,17 +1102,16 @@ def _run_execute(args: argparse.Namespace) -> int:
         "longvil.sim._pybullet",
         *(("imageio_ffmpeg",) if video is not None else ()),
     )
+    from longvil.execution_step import print_execution
+
     result = _execute_to(
         args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress
     )
-    _print_execution(result)
+    print_execution(result)
     if video is not None:
         print(f"wrote {video}")
     if args.json is not None:
         print(f"wrote {args.json}")
-    from longvil.sim.execute import Execution
-
-    assert isinstance(result, Execution)
     bad = [e for e in result.errors if e.kind in BAD_PROGRAM_KINDS]
     if bad:  # the program does not fit the task: bad input (the JSON above still says why)
         where = f"line {bad[0].line}: " if bad[0].line is not None else ""
@@ -1140,37 +1134,15 @@ def _add_imitate_execute(p: argparse.ArgumentParser) -> None:
 
 
 def _check_imitate_execute(args: argparse.Namespace) -> None:
-    """Before the pipeline runs: ``--execute`` needs a sample with the objects' positions."""
-    if not getattr(args, "execute", False):
-        return
-    from longvil.errors import ConfigError
+    from longvil.execution_step import check_imitate_execute
 
-    if args.task is None:
-        raise ConfigError(
-            "--execute needs --task SAMPLE.json: the simulated scene is built from the sample's "
-            "positions (the pipeline itself still sees only its object_list)"
-        )
-    from longvil.sim.execute import load_execution_task
-
-    load_execution_task(args.task)  # positions for every object, a scene that can exist
-
-
-#: the run report's execution video: small, so that ``--execute`` costs seconds, not minutes
-IMITATE_VIDEO_SIZE = (320, 180)
-IMITATE_VIDEO_FPS = 15.0
+    check_imitate_execute(getattr(args, "execute", False), args.task)
 
 
 def _imitate_execute(out: Path, task: Path, progress: bool) -> None:
-    """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``).
+    from longvil.execution_step import imitate_execute
 
-    Writes execution.json and execution.mp4 into the run folder, before its report is written,
-    so the report shows them.
-    """
-    result = _execute_to(
-        task, out / "Result.json", out / "execution.mp4", out / "execution.json",
-        IMITATE_VIDEO_SIZE, IMITATE_VIDEO_FPS, progress,
-    )  # fmt: skip
-    _print_execution(result)
+    imitate_execute(out, task, progress)
 
 
 def _print_execution_files(out: Path) -> None:

@@ -12,6 +12,10 @@ queued, stops the workers (:mod:`longvil.bench.pool`), removes the staging folde
 finished; so does a full disk, which is never recorded as a sample's failure.  Every path the
 runner writes, moves or deletes is checked to lie directly inside ``PRED``.  Each invocation is
 appended to ``PRED/run.json`` (:mod:`longvil.bench.run_record`).
+
+A sample function may also have work left in a finished folder (``bench run --execute`` resumed
+on samples run without it): ``fn.unfinished(folder)`` says so and ``fn.finish(sample, dir)``
+completes a copy of the folder, published by rename like the rest.
 """
 
 from __future__ import annotations
@@ -77,6 +81,14 @@ class SampleOutcome:
 SampleFn = Callable[[BenchSample, Path], tuple[int, float]]
 
 
+def _unfinished(fn: SampleFn, folder: Path) -> bool:
+    """Whether ``fn`` has work left in a finished folder (``bench run --execute`` on a sample
+    that has its ``Result.json`` but no ``execution.json``): ``fn.unfinished(folder)``, when
+    ``fn`` has it; such a folder is completed by ``fn.finish(sample, staging_copy)``."""
+    check = getattr(fn, "unfinished", None)
+    return bool(check is not None and check(folder))
+
+
 def sample_state(pred_root: Path, key: str) -> str:
     """``done``, ``failed`` or ``todo``."""
     folder = pred_root / key
@@ -110,11 +122,59 @@ def _publish(staging: Path, target: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def _link_or_copy(src: str, dst: str) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def _finish_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcome:
+    """Complete a finished sample (:func:`_unfinished`) in a copy of its folder, published with
+    one rename; when that fails the folder stays as it was (the failure is this invocation's
+    outcome, and the next run tries again)."""
+    key = sample.key
+    target = child_path(pred_root, key)
+    staging = child_path(pred_root / STAGING, key)
+    t0 = time.perf_counter()
+    try:
+        if staging.exists():
+            shutil.rmtree(staging)
+        staging.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copytree(target, staging, copy_function=_link_or_copy)
+    except OSError as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        if is_disk_full(exc):
+            raise _disk_full(pred_root, key, exc) from None
+        raise output_error(staging, exc) from None
+    try:
+        fn.finish(sample, staging)  # type: ignore[attr-defined]
+    except OSError as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        if is_disk_full(exc):
+            raise _disk_full(pred_root, key, exc) from None
+        error = redact_text(f"{type(exc).__name__}: {exc}")
+        return SampleOutcome(key, False, 0, 0.0, time.perf_counter() - t0, error, "internal")
+    except Exception as exc:  # one sample's failure must not stop the benchmark
+        shutil.rmtree(staging, ignore_errors=True)
+        error = str(exc) if isinstance(exc, LongvilError) else f"{type(exc).__name__}: {exc}"
+        kind = "input" if isinstance(exc, LongvilError) else "internal"
+        return SampleOutcome(key, False, 0, 0.0, time.perf_counter() - t0, redact_text(error), kind)
+    try:
+        _publish(staging, target)
+    except OSError as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise output_error(target, exc) from None
+    return SampleOutcome(key, True, 0, 0.0, time.perf_counter() - t0)
+
+
 def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcome:
     """Run one sample in its staging folder and publish it with a single rename."""
     key = sample.key
     target = child_path(pred_root, key)
     staging = child_path(pred_root / STAGING, key)
+    if sample_state(pred_root, key) == "done" and _unfinished(fn, target):
+        return _finish_one(fn, sample, pred_root)
     try:
         if staging.exists():
             shutil.rmtree(staging)
@@ -214,14 +274,16 @@ def _append_invocation(pred_root: Path, inv: Invocation, replace_last: bool) -> 
 
 
 def _todo(
-    samples: Sequence[BenchSample], pred_root: Path, retry_failed: bool
+    samples: Sequence[BenchSample], pred_root: Path, retry_failed: bool, fn: SampleFn
 ) -> tuple[list[BenchSample], int]:
     todo: list[BenchSample] = []
     skipped = 0
     for s in samples:
         child_path(pred_root, s.key)  # refuse before any work, not half-way
         state = sample_state(pred_root, s.key)
-        if state == "done" or (state == "failed" and not retry_failed):
+        if state == "done" and _unfinished(fn, pred_root / s.key):
+            todo.append(s)
+        elif state == "done" or (state == "failed" and not retry_failed):
             skipped += 1
         else:
             todo.append(s)
@@ -277,7 +339,7 @@ def _run_locked(
     staging = pred_root / STAGING
     if staging.exists():
         shutil.rmtree(staging)  # leftovers of a killed run; never visible as results
-    todo, skipped = _todo(samples, pred_root, retry_failed)
+    todo, skipped = _todo(samples, pred_root, retry_failed, fn)
     invocation = new_invocation(config)
     try:
         _append_invocation(pred_root, invocation, replace_last=False)
