@@ -129,7 +129,7 @@ METRICS: Registry[Scorer] = Registry("metric", "longvil.metrics", _check_scorer)
 
 def _strict(attr: str) -> ScoreFn:
     def score(task: TaskSample, ctx: ScoreContext) -> float | None:
-        return None if ctx.strict is None else getattr(ctx.strict, attr)  # type: ignore[no-any-return]
+        return None if ctx.strict is None else getattr(ctx.strict, attr)
 
     return score
 
@@ -137,7 +137,7 @@ def _strict(attr: str) -> ScoreFn:
 def _official(attr: str) -> ScoreFn:
     def score(task: TaskSample, ctx: ScoreContext) -> float | None:
         # as upstream gives them (EMA and FSA ints): scores.json shows ``1``, not ``1.0``
-        return None if ctx.official is None else getattr(ctx.official, attr)  # type: ignore[no-any-return]
+        return None if ctx.official is None else getattr(ctx.official, attr)
 
     return score
 
