@@ -72,7 +72,8 @@ def test_bench_run_execute_then_report(tmp_path: Path, capsys: pytest.CaptureFix
     for key in (clean, complex_):
         assert (pred / key / "execution.json").is_file(), key
         assert not (pred / key / "execution.mp4").exists()  # only with --execute-video
-        assert "matches the symbolic world" in (pred / key / "report.html").read_text()
+        report = (pred / key / "report.html").read_text()
+        assert "matches the symbolic world" in report and "the task's goal reached" in report
     assert result.read_bytes() == before  # nothing lost, the prediction kept as it was
     assert (pred / complex_ / "trace.json").read_bytes() == trace  # not imitated again
     good = json.loads((pred / clean / "execution.json").read_text())
@@ -163,3 +164,17 @@ def test_resume_completes_finished_folders_and_keeps_them_on_failure(
     assert not (pred / ".staging").exists()
     again = run_benchmark(samples, pred, _Finishing(), progress=False)
     assert (again.skipped, again.done, again.failed) == (2, 0, 1)  # only the unfinished one
+
+
+def test_the_run_report_shows_whether_the_goal_was_reached(tmp_path: Path) -> None:
+    from longvil.bench.run_report import render_run_report
+
+    write_json(tmp_path / "Result.json", {"action_sequences": [], "code": IMPOSSIBLE})
+    goal = {"reached": False, "differences": ["corn: held instead of on the table"]}
+    write_json(
+        tmp_path / "execution.json",
+        {"ok": False, "matches_symbolic": True, "errors": [], "goal": goal},
+    )
+    page = render_run_report(tmp_path)
+    assert "the task's goal reached: <b>False</b> (execution success ES <b>0</b>)" in page
+    assert "corn: held instead of on the table" in page

@@ -224,6 +224,22 @@ def trace_section(trace: dict[str, Any]) -> str:
     return top + H.table(head, rows, left_cols=0)
 
 
+def _goal_line(execution: dict[str, Any]) -> str:
+    """Whether the executed program reached the task's goal: the execution success (ES) the
+    benchmark scores (``execution.json``'s ``goal``, written with a ground truth)."""
+    goal = execution.get("goal")
+    if not isinstance(goal, dict):
+        return ""
+    reached = goal.get("reached")
+    why = goal.get("differences") or ([goal["reason"]] if goal.get("reason") else [])
+    detail = f" — {H.esc('; '.join(str(d) for d in why))}" if why else ""
+    es = "–" if reached is None else f"{float(execution.get('ok') is True and reached is True):.0f}"
+    return (
+        f"<p>the task's goal reached: <b>{H.esc(reached)}</b> "
+        f"(execution success ES <b>{es}</b>){detail}</p>"
+    )
+
+
 def render_run_report(
     run_dir: Path,
     task: TaskSample | None = None,
@@ -294,6 +310,7 @@ def render_run_report(
                 f"<p>ok: <b>{H.esc(execution.get('ok'))}</b>, matches the symbolic world: "
                 f"<b>{H.esc(execution.get('matches_symbolic'))}</b></p>"
             )
+            body.append(_goal_line(execution))
             errs = execution.get("errors") or []
             if errs:
                 body.append(
