@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
 from longvil.bench.dataset import BenchSample, TaskSample
+from longvil.bench.outcomes import Reference as Reference
+from longvil.bench.outcomes import StrictOutcome as StrictOutcome
 from longvil.bench.scorers import ScoreContext, scorers_for
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
@@ -32,7 +34,7 @@ from longvil.predictions import read_prediction as read_prediction
 from longvil.program.compile import actions_of_text, parse_atomic_action
 from longvil.program.dsl import join_blocks
 from longvil.world.official import OfficialScore, UpstreamUndefined, score_official
-from longvil.world.strict import StrictWorld, WorldState, state_differences
+from longvil.world.strict import StrictWorld, state_differences
 
 log = logging.getLogger(__name__)
 
@@ -131,15 +133,6 @@ def find_prediction(pred_root: Path, sample: BenchSample, single_condition: bool
 # Strict mode
 
 
-@dataclass
-class Reference:
-    """The ground truth of one task, interpreted once."""
-
-    actions: list[Action]
-    final: WorldState | None
-    error: str | None = None
-
-
 def task_world(task: TaskSample) -> StrictWorld:
     return StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
 
@@ -172,16 +165,6 @@ def common_prefix(a: Sequence[Action], b: Sequence[Action]) -> int:
             break
         n += 1
     return n
-
-
-@dataclass
-class StrictOutcome:
-    EMA: float
-    SMS: float
-    FSA: float
-    status: str
-    detail: str
-    actions: list[Action] = field(default_factory=list)
 
 
 def score_strict_blocks(task: TaskSample, blocks: Sequence[str], ref: Reference) -> StrictOutcome:

@@ -35,7 +35,7 @@ from longvil.registry import Registry
 
 if TYPE_CHECKING:
     from longvil.bench.dataset import BenchSample, TaskSample
-    from longvil.bench.metrics import Reference, StrictOutcome
+    from longvil.bench.outcomes import Reference, StrictOutcome
     from longvil.world.official import OfficialScore
 
 log = logging.getLogger(__name__)
