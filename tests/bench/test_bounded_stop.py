@@ -52,3 +52,44 @@ def test_an_orderly_stop_is_left_alone(tmp_path: Path) -> None:
         timeout=20,
     )
     assert proc.returncode == 7 and not mark.exists()
+
+
+HANGS_AT_EXIT = """
+import os, signal, sys, threading
+from longvil.bench.pool import bounded_stop
+try:
+    with bounded_stop(lambda: None, grace_s=1.0):
+        os.kill(os.getpid(), signal.SIGINT)
+        threading.Event().wait(30)
+except KeyboardInterrupt:
+    pass
+# the orderly stop is over; what the interpreter joins at exit never ends (as an executor's
+# manager thread stuck on a lock or a queue's feeder thread on a full pipe would)
+threading.Thread(target=threading.Event().wait).start()
+print("stopped", flush=True)
+"""
+
+
+def test_a_hung_exit_after_the_stop_is_ended_by_force() -> None:
+    """The CI flake: the stop ran, left ``bounded_stop`` and then the interpreter's exit hung
+    joining the process pool's threads; the bound now lasts until the process is gone."""
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-c", HANGS_AT_EXIT],
+        capture_output=True, text=True, cwd=REPO, timeout=20,
+    )  # fmt: skip
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 130, proc.stderr
+    assert "stopped" in proc.stdout and "ended by force" in proc.stderr
+
+
+def test_a_caller_that_goes_on_after_the_stop_is_not_killed() -> None:
+    code = HANGS_AT_EXIT.replace(
+        "threading.Thread(target=threading.Event().wait).start()",
+        "import time; time.sleep(2.5)  # a notebook goes on working",
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=20
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "stopped" in proc.stdout and "ended by force" not in proc.stderr

@@ -77,32 +77,68 @@ def stop_workers(workers: Iterable[BaseProcess], grace_s: float = 3.0) -> None:
 FORCE_EXIT_S = 6.0
 
 
+def _kill_children() -> None:
+    for p in multiprocessing.active_children():
+        with contextlib.suppress(OSError, ValueError):
+            p.kill()
+
+
+def _exit_by_force(code: int) -> None:
+    with contextlib.suppress(Exception):
+        sys.stderr.write("longvil: interrupted (the orderly stop hung; ended by force)\n")
+        sys.stderr.flush()
+    os._exit(code)
+
+
+def _bound_the_exit(code: int, grace_s: float) -> None:
+    """From the start of the interpreter's exit, give it ``grace_s`` before ``os._exit(code)``.
+
+    After an interrupted run the exit is not free: ``concurrent.futures`` joins its executor
+    manager threads (``_python_exit``), ``multiprocessing`` joins its queues' feeder threads and
+    its children — the place where the stop hung once in CI, after :func:`bounded_stop` had been
+    left.  Registered with ``threading._register_atexit`` (run *before* those joins, and only
+    when the interpreter really exits, so a caller in a notebook that catches the Ctrl-C and
+    goes on is never killed)."""
+
+    def arm() -> None:
+        def fire() -> None:
+            time.sleep(grace_s)
+            _kill_children()
+            _exit_by_force(code)
+
+        threading.Thread(target=fire, name="longvil-exit-bound", daemon=True).start()
+
+    register = getattr(threading, "_register_atexit", None)
+    with contextlib.suppress(RuntimeError):  # already exiting: nothing left to bound
+        if register is not None:
+            register(arm)
+
+
 @contextlib.contextmanager
 def bounded_stop(cleanup: Callable[[], None], grace_s: float = FORCE_EXIT_S) -> Iterator[None]:
     """While inside, Ctrl-C and ``SIGTERM`` (main thread only) raise as usual *and* start a
     timer: if the process is still here ``grace_s`` later, every child is killed, ``cleanup``
-    runs and the process exits at once (130 for Ctrl-C, 143 for ``SIGTERM``)."""
+    runs and the process exits at once (130 for Ctrl-C, 143 for ``SIGTERM``).  Once the block
+    is left after such a signal, the interpreter's exit is bounded the same way
+    (:func:`_bound_the_exit`)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     started = threading.Event()
+    exit_code: list[int] = []
 
     def force(code: int) -> None:
         if started.wait(0) and not done.wait(grace_s):
-            for p in multiprocessing.active_children():
-                with contextlib.suppress(OSError, ValueError):
-                    p.kill()
+            _kill_children()
             with contextlib.suppress(Exception):
                 cleanup()
-            with contextlib.suppress(Exception):
-                sys.stderr.write("longvil: interrupted (the orderly stop hung; ended by force)\n")
-                sys.stderr.flush()
-            os._exit(code)
+            _exit_by_force(code)
 
     def handler(signum: int, frame: FrameType | None) -> None:
         if not started.is_set():
             started.set()
             code = 128 + signum
+            exit_code.append(code)
             threading.Thread(target=force, args=(code,), daemon=True).start()
         if signum == signal.SIGTERM:
             raise Terminated()
@@ -116,3 +152,5 @@ def bounded_stop(cleanup: Callable[[], None], grace_s: float = FORCE_EXIT_S) -> 
         done.set()
         for s, h in previous.items():
             signal.signal(s, h)
+        if exit_code:
+            _bound_the_exit(exit_code[0], grace_s)
