@@ -15,6 +15,11 @@ from typing import TYPE_CHECKING, NoReturn
 
 from longvil import __version__
 from longvil import cli_types as num
+from longvil.bench.executor_options import (
+    add_executor_options,
+    config_cache_dir,
+    executor_from_args,
+)
 from longvil.errors import LongvilError
 from longvil.extras import missing_extra, require
 from longvil.outpaths import check_output_dir, check_output_file, error_of, writing
@@ -659,6 +664,7 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_options(r)
     _add_pipeline_options(r)
     r.set_defaults(handler=_run_bench)
     add_download(bsub)
@@ -688,6 +694,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     if not runnable:
         raise LongvilError(f"{args.data}: no sample has its video (nothing to run)")
     fn = MethodSample(args.method, config)
+    executor = executor_from_args(args, config_cache_dir(config))
     record = {
         "method": args.method,
         "method_details": fn.details,
@@ -696,6 +703,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         "levels": args.levels,
         "limit": args.limit,
         "jobs": args.jobs,
+        "executor": args.executor,
         "pipeline": config.model_dump(mode="json"),
     }
     summary = run_benchmark(
@@ -706,6 +714,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed,
         progress=not args.no_progress,
         config=record,
+        executor=executor,
     )
     print(
         f"{summary.total} video(s): {summary.done} run, {summary.skipped} already finished, "
@@ -715,6 +724,8 @@ def _run_bench(args: argparse.Namespace) -> int:
     for o in summary.outcomes:
         if not o.ok:
             print(f"  failed: {o.key}: {o.error}")
+    if summary.lost:
+        print(f"  {summary.lost} video(s) lost with their Ray workers: the same command runs them")
     ev = score_finished(args.data, args.out, args.method)  # every finished sample in PRED
     if len(ev.samples) > summary.total:
         print(f"scores of all {len(ev.samples)} finished video(s) in {args.out}:")
@@ -723,7 +734,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     print(
         f"wrote {args.out}/<id>_<condition>/Result.json, {args.out}/run.json, {args.out}/scores.json"
     )
-    return 0
+    return 1 if summary.lost else 0
 
 
 # --------------------------------------------------------------------------------------------
@@ -852,6 +863,7 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--fps", type=num.fps, default=30.0, metavar="F", help="frame rate (30)")
     p.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="render processes (1)")
+    add_executor_options(p)
     p.add_argument(
         "--photometric",
         action="store_true",
@@ -879,7 +891,7 @@ def _run_synth(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         photometric=args.photometric,
     )
-    result = generate(options)
+    result = generate(options, executor_from_args(args))
     print(f"Synthetic LongVILBench: {len(result.tasks)} tasks (seed {args.seed}) in {args.out}")
     print(distribution_table(result.tasks), end="")
     if result.videos:

@@ -22,6 +22,7 @@ EXTRA_OF: dict[str, tuple[str, str]] = {
     "openai": ("the OpenAI-compatible client", "vlm"),
     "httpx": ("the HTTP client", "vlm"),
     "pybullet": ("the simulated arm", "sim"),
+    "ray": ("runs on a Ray cluster", "ray"),
 }
 
 

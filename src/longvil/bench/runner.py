@@ -23,14 +23,13 @@ import shutil
 import time
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from longvil.bench.dataset import BenchSample
 from longvil.bench.lock import LOCK_FILE, PredLock
-from longvil.bench.pool import bounded_stop, children, stop_workers, worker_init
+from longvil.bench.pool import bounded_stop
 from longvil.bench.run_record import (
     RUN_FILE,
     Invocation,
@@ -51,6 +50,9 @@ from longvil.io_utils import (
 from longvil.jsonio import read_json
 from longvil.redact import redact_json, redact_text
 
+if TYPE_CHECKING:
+    from longvil.bench.executors import Executor
+
 log = logging.getLogger(__name__)
 
 STAGING = ".staging"
@@ -69,7 +71,10 @@ class SampleOutcome:
     cost_usd: float = 0.0
     seconds: float = 0.0
     error: str = ""
-    kind: str = ""  # of a failure: ``input`` (a LongvilError) or ``internal``
+    #: of a failure: ``input`` (a LongvilError) or ``internal``; ``lost``: the sample's remote
+    #: worker was lost (after the executor's retries) — nothing is recorded, the sample stays
+    #: to do and the same command runs it again
+    kind: str = ""
 
 
 #: ``run_one(sample, staging_dir) -> (calls, cost_usd)``: writes the sample's files (at least
@@ -95,11 +100,11 @@ def published_folder(staging_dir: Path) -> Path:
     return staging_dir.parent.parent / staging_dir.name
 
 
-def _disk_full(pred_root: Path, key: str, exc: OSError) -> OutputError:
+def disk_full_error(pred_root: Path, key: str, exc: OSError) -> OutputError:
     return OutputError(f"{pred_root}: {exc.strerror or exc} (while writing {key})", 1)
 
 
-def _publish(staging: Path, target: Path) -> None:
+def publish_staged(staging: Path, target: Path) -> None:
     """Replace ``target`` by ``staging`` without a moment where half of either is visible: an
     earlier folder (a recorded failure being retried) is first renamed aside, then removed."""
     old = staging.with_name(staging.name + ".old")
@@ -121,7 +126,9 @@ def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcom
         staging.mkdir(parents=True)
     except OSError as exc:
         raise (
-            _disk_full(pred_root, key, exc) if is_disk_full(exc) else output_error(staging, exc)
+            disk_full_error(pred_root, key, exc)
+            if is_disk_full(exc)
+            else output_error(staging, exc)
         ) from None
     t0 = time.perf_counter()
     calls, cost, error, kind = 0, 0.0, "", ""
@@ -154,12 +161,12 @@ def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcom
                 ),
             )
         seconds = time.perf_counter() - t0
-        _publish(staging, target)
+        publish_staged(staging, target)
     except OSError as exc:
         # A full disk is nobody's sample's fault: nothing is recorded, the sample stays to do.
         shutil.rmtree(staging, ignore_errors=True)
         if is_disk_full(exc):
-            raise _disk_full(pred_root, key, exc) from None
+            raise disk_full_error(pred_root, key, exc) from None
         raise output_error(target, exc) from None
     return SampleOutcome(key, not error, calls, cost, seconds, error, kind)
 
@@ -181,6 +188,7 @@ class RunSummary:
     seconds: float
     outcomes: list[SampleOutcome] = field(default_factory=list)
     ended: str = "completed"
+    lost: int = 0  # samples whose remote worker was lost: not run, the same command goes on
 
     def counts(self) -> RunCounts:
         finished = self.skipped + self.done + self.failed
@@ -236,8 +244,10 @@ def run_benchmark(
     retry_failed: bool = False,
     progress: bool = True,
     config: dict[str, Any] | None = None,
+    executor: Executor | None = None,
 ) -> RunSummary:
-    """Run ``fn`` over every sample not yet finished under ``pred_root``.
+    """Run ``fn`` over every sample not yet finished under ``pred_root``, on ``executor``
+    (default: the local one with ``jobs`` processes; :mod:`longvil.bench.executors`).
 
     Raises :class:`~longvil.bench.lock.LockedError` when another run owns ``pred_root``,
     :class:`~longvil.io_utils.OutputError` when it cannot be written (before any work) or the
@@ -258,15 +268,21 @@ def run_benchmark(
             _append_invocation(pred_root, inv, replace_last=True)
         (pred_root / LOCK_FILE).unlink(missing_ok=True)
 
+    if executor is None:
+        from longvil.bench.executors import ExecutorOptions, get_executor
+
+        executor = get_executor("local", ExecutorOptions(jobs=jobs))
     with PredLock(pred_root), bounded_stop(cleanup):
-        return _run_locked(samples, pred_root, fn, jobs, retry_failed, progress, config or {}, live)
+        return _run_locked(
+            samples, pred_root, fn, executor, retry_failed, progress, config or {}, live
+        )
 
 
 def _run_locked(
     samples: Sequence[BenchSample],
     pred_root: Path,
     fn: SampleFn,
-    jobs: int,
+    executor: Executor,
     retry_failed: bool,
     progress: bool,
     config: dict[str, Any],
@@ -297,6 +313,11 @@ def _run_locked(
     )
 
     def record(o: SampleOutcome) -> None:
+        if o.kind == "lost":
+            summary.lost += 1
+            summary.ended = "incomplete"
+            log.warning("%s not run: %s (the same command runs it again)", o.key, o.error)
+            return
         summary.outcomes.append(o)
         summary.calls += o.calls
         summary.cost_usd += o.cost_usd
@@ -310,11 +331,7 @@ def _run_locked(
 
     stopped_by: BaseException | None = None
     try:
-        if jobs <= 1 or len(todo) <= 1:
-            for s in todo:
-                record(_run_one(fn, s, pred_root))
-        else:
-            _run_pool(fn, todo, pred_root, jobs, record)
+        executor.run_samples(fn, todo, pred_root, record)
     except BaseException as exc:
         stopped_by = exc
         summary.ended = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
@@ -350,34 +367,6 @@ def _run_locked(
                 raise output_error(pred_root / RUN_FILE, exc) from None
             log.warning("%s not updated: %s", pred_root / RUN_FILE, exc.strerror or exc)
     return summary
-
-
-def _run_pool(
-    fn: SampleFn,
-    todo: Sequence[BenchSample],
-    pred_root: Path,
-    jobs: int,
-    record: Callable[[SampleOutcome], None],
-) -> None:
-    """Run ``todo`` on ``jobs`` worker processes; on any exception (Ctrl-C, SIGTERM, a full
-    disk) cancel what is queued and stop the workers before it propagates."""
-    before = children()
-    pool = ProcessPoolExecutor(
-        max_workers=min(jobs, len(todo)), initializer=worker_init, initargs=(os.getpid(),)
-    )
-    try:
-        pending: set[Future[SampleOutcome]] = {
-            pool.submit(_run_one, fn, s, pred_root) for s in todo
-        }
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                record(fut.result())
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        stop_workers(children() - before)
-        raise
-    pool.shutdown(wait=True)
 
 
 def failures(pred_root: Path) -> list[dict[str, Any]]:

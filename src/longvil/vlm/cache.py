@@ -17,12 +17,15 @@ processes may share one cache (``bench run --jobs N``): every access is one shor
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import sqlite3
 import threading
 import time
+from collections.abc import Iterator
+from contextvars import ContextVar
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -41,6 +44,30 @@ CREATE TABLE IF NOT EXISTS entries (
     PRIMARY KEY (namespace, key)
 )
 """
+
+
+#: ``(namespace, key, value)`` of one cache entry, as :func:`journal` records it.
+CacheEntry = tuple[str, str, Any]
+
+_journal: ContextVar[list[CacheEntry] | None] = ContextVar("longvil_cache_journal", default=None)
+
+
+@contextlib.contextmanager
+def journal() -> Iterator[list[CacheEntry]]:
+    """Record every entry any :class:`Cache` serves (a hit) or stores inside the block: what a
+    remote worker returns so that the driver's cache can be seeded with it."""
+    entries: list[CacheEntry] = []
+    token = _journal.set(entries)
+    try:
+        yield entries
+    finally:
+        _journal.reset(token)
+
+
+def _note(namespace: str, key: str, value: Any) -> None:
+    entries = _journal.get()
+    if entries is not None:
+        entries.append((namespace, key, value))
 
 
 def default_cache_dir() -> Path:
@@ -76,7 +103,11 @@ class Cache:
             row = con.execute(
                 "SELECT value FROM entries WHERE namespace=? AND key=?", (namespace, key)
             ).fetchone()
-        return json.loads(row[0]) if row is not None else None
+        if row is None:
+            return None
+        value = json.loads(row[0])
+        _note(namespace, key, value)
+        return value
 
     def put(self, namespace: str, key: str, value: Any) -> None:
         text = json.dumps(value, ensure_ascii=False, sort_keys=True)
@@ -85,6 +116,7 @@ class Cache:
                 "INSERT OR REPLACE INTO entries (namespace, key, value, created) VALUES (?,?,?,?)",
                 (namespace, key, text, time.time()),
             )
+        _note(namespace, key, value)
 
     def count(self, namespace: str | None = None) -> int:
         with self._lock, self._connect() as con:

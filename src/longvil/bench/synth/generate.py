@@ -10,12 +10,10 @@ choice comes from the seed: the same options write the same JSON bytes.
 from __future__ import annotations
 
 import logging
-import multiprocessing
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +24,9 @@ from longvil.bench.synth.stats import distribution
 from longvil.bench.synth.writer import dumps, dwell_name, task_dir, video_name, write_task
 from longvil.errors import ConfigError
 from longvil.io_utils import atomic_write_text
+
+if TYPE_CHECKING:
+    from longvil.bench.executors import Executor
 
 log = logging.getLogger(__name__)
 
@@ -82,9 +83,12 @@ def video_seed(seed: int, index: int, condition: str) -> int:
     return int(ss.generate_state(1, dtype=np.uint32)[0])
 
 
-def _render_job(
-    args: tuple[str, SynthTask, int, int, tuple[str, ...], tuple[int, int], float, bool],
-) -> list[VideoSummary]:
+#: One task's renders: (root, task, seed, index, conditions, size, fps, photometric).
+RenderJob = tuple[str, SynthTask, int, int, tuple[str, ...], tuple[int, int], float, bool]
+
+
+def render_job(args: RenderJob) -> list[VideoSummary]:
+    """Render one task's videos (and their dwell files) under its folder of ``root``."""
     root, task, seed, index, conditions, size, fps, photometric = args
     from longvil.sim.video import render_video
 
@@ -124,8 +128,9 @@ def _check_render_available() -> None:
         ) from None
 
 
-def generate(options: SynthOptions) -> SynthResult:
-    """Write a synthetic benchmark under ``options.out``."""
+def generate(options: SynthOptions, executor: Executor | None = None) -> SynthResult:
+    """Write a synthetic benchmark under ``options.out``, rendering on ``executor`` (default:
+    the local one with ``options.jobs`` processes; :mod:`longvil.bench.executors`)."""
     if options.tasks < 1:
         raise ConfigError("--tasks must be at least 1")
     if options.jobs < 1:
@@ -147,7 +152,7 @@ def generate(options: SynthOptions) -> SynthResult:
     conditions = tuple(options.conditions) if options.render else ()
     result = SynthResult(tasks, [])
     if options.render:
-        result.videos = _render_all(root, tasks, options, conditions)
+        result.videos = _render_all(root, tasks, options, conditions, executor)
     for task in tasks:
         result.json_paths.append(write_task(root, task, conditions))
     result.stale = sorted(before - set(result.json_paths))
@@ -164,11 +169,18 @@ def generate(options: SynthOptions) -> SynthResult:
 
 
 def _render_all(
-    root: Path, tasks: Sequence[SynthTask], options: SynthOptions, conditions: tuple[str, ...]
+    root: Path,
+    tasks: Sequence[SynthTask],
+    options: SynthOptions,
+    conditions: tuple[str, ...],
+    executor: Executor | None,
 ) -> list[VideoSummary]:
+    from longvil.bench.executors import ExecutorOptions, get_executor
     from longvil.progress import progress_bar
 
-    jobs = [
+    if executor is None:
+        executor = get_executor("local", ExecutorOptions(jobs=options.jobs))
+    jobs: list[RenderJob] = [
         (str(root), t, options.seed, i, conditions, options.size, options.fps, options.photometric)
         for i, t in enumerate(tasks)
     ]
@@ -179,18 +191,13 @@ def _render_all(
         enabled=options.progress,
     )
     out: list[VideoSummary] = []
+
+    def on_done(done: list[VideoSummary]) -> None:
+        out.extend(done)
+        bar.update(len(done))
+
     try:
-        if options.jobs == 1:
-            for job in jobs:
-                done = _render_job(job)
-                out.extend(done)
-                bar.update(len(done))
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=options.jobs, mp_context=ctx) as pool:
-                for done in pool.map(_render_job, jobs):
-                    out.extend(done)
-                    bar.update(len(done))
+        executor.render(jobs, on_done)
     finally:
         bar.close()
     return out

@@ -1,0 +1,79 @@
+"""The ``local`` executor (the default): this process for ``--jobs 1``, else a process pool.
+
+``bench run`` workers publish their own samples (staging folder, one rename) and live and die
+with the run (:mod:`longvil.bench.pool`); ``synth`` renders in ``spawn``-ed processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
+
+from longvil.bench.dataset import BenchSample
+from longvil.bench.executors import ExecutorOptions
+from longvil.bench.pool import children, stop_workers, worker_init
+from longvil.bench.runner import SampleFn, SampleOutcome, run_sample
+from longvil.bench.synth.generate import RenderJob, VideoSummary, render_job
+
+
+class LocalExecutor:
+    name = "local"
+
+    def __init__(self, options: ExecutorOptions | None = None) -> None:
+        self.jobs = max(1, (options or ExecutorOptions()).jobs)
+
+    def run_samples(
+        self,
+        fn: SampleFn,
+        todo: Sequence[BenchSample],
+        pred_root: Path,
+        record: Callable[[SampleOutcome], None],
+    ) -> None:
+        if self.jobs <= 1 or len(todo) <= 1:
+            for s in todo:
+                record(run_sample(fn, s, pred_root))
+        else:
+            _run_pool(fn, todo, pred_root, self.jobs, record)
+
+    def render(
+        self, jobs: Sequence[RenderJob], on_done: Callable[[list[VideoSummary]], None]
+    ) -> None:
+        if self.jobs == 1:
+            for job in jobs:
+                on_done(render_job(job))
+            return
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx) as pool:
+            for done in pool.map(render_job, jobs):
+                on_done(done)
+
+
+def _run_pool(
+    fn: SampleFn,
+    todo: Sequence[BenchSample],
+    pred_root: Path,
+    jobs: int,
+    record: Callable[[SampleOutcome], None],
+) -> None:
+    """Run ``todo`` on ``jobs`` worker processes; on any exception (Ctrl-C, SIGTERM, a full
+    disk) cancel what is queued and stop the workers before it propagates."""
+    before = children()
+    pool = ProcessPoolExecutor(
+        max_workers=min(jobs, len(todo)), initializer=worker_init, initargs=(os.getpid(),)
+    )
+    try:
+        pending: set[Future[SampleOutcome]] = {
+            pool.submit(run_sample, fn, s, pred_root) for s in todo
+        }
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                record(fut.result())
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        stop_workers(children() - before)
+        raise
+    pool.shutdown(wait=True)
