@@ -76,7 +76,7 @@ def _check(name: str, entry: object) -> ExecutorFactory:
         from longvil.errors import ConfigError
 
         raise ConfigError(f"executor {name!r} is not a factory of executors: {entry!r}")
-    return entry  # type: ignore[return-value]
+    return entry
 
 
 EXECUTORS: Registry[ExecutorFactory] = Registry("executor", "longvil.executors", _check)
