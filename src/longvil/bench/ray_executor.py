@@ -41,7 +41,7 @@ from longvil.bench.runner import (
     publish_staged,
 )
 from longvil.bench.synth.generate import RenderJob, VideoSummary
-from longvil.errors import ConfigError
+from longvil.errors import ConfigError, LongvilError
 from longvil.extras import require
 from longvil.io_utils import atomic_write_bytes, child_path, is_disk_full, output_error
 
@@ -51,6 +51,12 @@ log = logging.getLogger(__name__)
 MAX_RETRIES = 3
 #: Seconds one ``ray.wait`` blocks, so that Ctrl-C is seen promptly.
 POLL_S = 0.5
+
+
+class RayLostError(LongvilError):
+    """Work Ray gave up on (its workers or nodes died): the environment's fault, exit 1."""
+
+    exit_code = 1
 
 
 class RayExecutor:
@@ -228,8 +234,9 @@ class RayExecutor:
 
         self._drain(ray, list(jobs), remote.remote, done, lost)
         if failed:
-            raise ConfigError(
-                f"{len(failed)} task(s) not rendered on Ray (e.g. {failed[0]}); run again"
+            raise RayLostError(
+                f"{len(failed)} task(s) not rendered: their Ray tasks were lost "
+                f"(e.g. {failed[0]}); run the same command again"
             )
 
 
@@ -251,4 +258,4 @@ def _lost(s: BenchSample, why: str) -> SampleOutcome:
     return SampleOutcome(s.key, ok=False, error=why, kind="lost")
 
 
-__all__ = ["MAX_RETRIES", "RayExecutor", "input_path"]
+__all__ = ["MAX_RETRIES", "RayExecutor", "RayLostError", "input_path"]
