@@ -97,14 +97,8 @@ class Cluster:
     def close(self) -> None:
         if ray.is_initialized():
             ray.shutdown()
-        for proc in reversed(self.nodes):
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-        for proc in self.nodes:
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+        for proc in reversed(self.nodes):  # a test cluster: no need for Ray's orderly stop
+            self.kill(proc)
         shutil.rmtree(self.temp, ignore_errors=True)
 
 
