@@ -121,3 +121,24 @@ def test_read_tree_lists_files_by_relative_path(tmp_path: Path) -> None:
     (tmp_path / "d" / "f.json").write_text("{}")
     (tmp_path / "Result.json").write_text("[]")
     assert read_tree(tmp_path) == {"Result.json": b"[]", "d/f.json": b"{}"}
+
+
+def test_future_locks_left_held_by_an_interrupted_wait_are_released() -> None:
+    """The stop path's deadlock: a Ctrl-C inside ``concurrent.futures.wait()`` can leave a
+    future's condition lock held by the main thread; the pool's manager thread then blocks
+    failing that future, and the exit (which joins it) hangs."""
+    import threading
+    from concurrent.futures import Future
+
+    from longvil.bench.local_executor import release_leaked_locks
+
+    held, free = Future[int](), Future[int]()
+    held._condition.acquire()  # as _AcquireFutures.__enter__ does, interrupted mid-way
+    held._condition.acquire()
+    manager = threading.Thread(target=lambda: (held.set_result(1), free.set_result(2)))
+    manager.start()
+    manager.join(0.3)
+    assert manager.is_alive()  # blocked on the leaked lock
+    release_leaked_locks([held, free])
+    manager.join(5)
+    assert not manager.is_alive() and held.result() == 1 and free.result() == 2

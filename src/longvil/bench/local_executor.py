@@ -6,11 +6,13 @@ with the run (:mod:`longvil.bench.pool`); ``synth`` renders in ``spawn``-ed proc
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
+from typing import Any
 
 from longvil.bench.dataset import BenchSample
 from longvil.bench.executors import ExecutorOptions
@@ -64,16 +66,34 @@ def _run_pool(
     pool = ProcessPoolExecutor(
         max_workers=min(jobs, len(todo)), initializer=worker_init, initargs=(os.getpid(),)
     )
+    futures: list[Future[SampleOutcome]] = []
     try:
-        pending: set[Future[SampleOutcome]] = {
-            pool.submit(run_sample, fn, s, pred_root) for s in todo
-        }
+        for s in todo:
+            futures.append(pool.submit(run_sample, fn, s, pred_root))
+        pending = set(futures)
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
                 record(fut.result())
     except BaseException:
+        release_leaked_locks(futures)
         pool.shutdown(wait=False, cancel_futures=True)
         stop_workers(children() - before)
         raise
     pool.shutdown(wait=True)
+
+
+def release_leaked_locks(futures: Sequence[Future[Any]]) -> None:
+    """Release the futures' condition locks this thread still holds.
+
+    Ctrl-C and SIGTERM raise from the signal handler at any bytecode of the main thread — also
+    inside ``concurrent.futures.wait()`` while it takes the futures' condition locks one by one
+    (``_AcquireFutures.__enter__``, no ``finally``).  Such a lock stays held by the main thread;
+    the pool's manager thread, failing those futures once the workers are stopped, then blocks on
+    it for good, and the interpreter's exit, which joins that thread, never ends.  Outside
+    ``wait()`` this thread holds none of them, so every one it holds is a leaked one."""
+    for fut in futures:
+        cond: Any = fut._condition
+        with contextlib.suppress(RuntimeError, AttributeError):
+            while cond._is_owned():
+                cond.release()
