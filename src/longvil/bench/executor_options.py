@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -11,6 +12,8 @@ from longvil.cli_types import float_in, int_in
 
 if TYPE_CHECKING:
     from longvil.config import PipelineConfig
+
+log = logging.getLogger(__name__)
 
 
 def add_executor_options(p: Any) -> None:
@@ -62,6 +65,8 @@ def executor_from_args(args: argparse.Namespace, cache_dir: Path | None = None) 
     """The executor the options name (``--executor ray`` without the extra: a ConfigError)."""
     if args.executor not in EXECUTORS:
         raise EXECUTORS.unknown(args.executor)
+    if args.executor != "local" and args.jobs != 1:
+        log.warning("--jobs is for --executor local; %s sizes itself", args.executor)
     options = ExecutorOptions(
         jobs=args.jobs,
         ray_address=args.ray_address,
