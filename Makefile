@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.longvil-installed
+RAY_STAMP := $(VENV)/.longvil-ray-installed
 
 .PHONY: setup test test-all check format demo clean browser-deps vision-docs
 
@@ -13,6 +14,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[all,dev]'
 	@touch $(STAMP)
+
+# The whole suite also runs the Ray executor's tests: the optional `ray` extra (docs/scale.md).
+$(RAY_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install --quiet -e '.[all,dev,ray]'
+	@touch $(RAY_STAMP)
 
 # Headless Chromium + ChromeDriver for the report tests (Debian packages; skipped where apt is
 # unavailable, and the browser tests then skip with a reason).
@@ -28,7 +34,7 @@ browser-deps:
 test: setup browser-deps
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: setup browser-deps
+test-all: setup $(RAY_STAMP) browser-deps
 	$(PY) -m pytest -q
 
 check: setup
