@@ -1,0 +1,91 @@
+"""The first analysed frame: the table plane, the background's skin- and sleeve-coloured parts
+(not the hand), the named objects detected and their colours learned, the colour groups, and
+every object's first rest (or ``unseen``)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from longvil.perception.detect import Detection, detect_objects
+from longvil.perception.objects import learn
+from longvil.perception.segment import Image, Mask, OccluderParams, dilate, skin_mask, sleeve_mask
+from longvil.perception.segment import occluder_mask as occluder
+from longvil.perception.table import estimate_table_plane
+from longvil.perception.tracking.colour_groups import colour_groups, label_map
+from longvil.perception.tracking.drawer import init_drawer
+from longvil.perception.tracking.footprints import grow
+from longvil.perception.tracking.records import ObjectTrack, Rest
+from longvil.perception.tracking.state import TrackState
+
+
+def occluder_params(st: TrackState, h: int, w: int) -> OccluderParams:
+    """The occluder's smallest skin blob (max(``min_hand_area_px``, the frame's area /
+    ``min_hand_area_share``)) and its growth (max(``occluder_dilate_min_px``, the width /
+    ``occluder_dilate_width_share``)) for an ``h`` × ``w`` analysed frame."""
+    cfg = st.config
+    return OccluderParams(
+        max(cfg.min_hand_area_px, (h * w) // cfg.min_hand_area_share),
+        max(cfg.occluder_dilate_min_px, round(w / cfg.occluder_dilate_width_share)),
+    )
+
+
+def grow_footprints(st: TrackState, hsv: Image, occ: Mask, dets: dict[str, Detection]) -> None:
+    """The learned colours see more of each object (its shaded side): each movable object's
+    detected footprint grows into connected pixels of its colour group that no other detection
+    holds (:func:`~.footprints.grow`), and its learned area with it."""
+    lab = label_map(hsv, st.group_list, st.config)
+    lab[occ] = -1
+    gindex = {g.key: i for i, g in enumerate(st.group_list)}
+    taken = np.zeros(st.shape, dtype=bool)
+    for d in dets.values():
+        taken |= d.blob.full_mask(st.shape)
+    for name, d in list(dets.items()):
+        g = st.groups.get(st.apps[name].color)
+        if g is None or st.apps[name].static:
+            continue
+        grown = grow(d.blob, lab == gindex[g.key], taken, st.config)
+        if grown is not None:
+            dets[name] = Detection(name, grown, d.cost)
+            st.apps[name] = replace(st.apps[name], area=float(grown.area))
+
+
+def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
+    """Initialise ``st`` from the first analysed frame (``rgb`` already colour-corrected)."""
+    h, w = hsv.shape[:2]
+    st.shape = (h, w)
+    st.occluder = occluder_params(st, h, w)
+    plane, table = estimate_table_plane(rgb)
+    st.table_val = (
+        float(np.median(hsv[..., 2][table])) if table.any() else st.config.table_value_default
+    )
+    st.bg_skin = dilate(skin_mask(hsv), 2)
+    st.bg_dark = dilate(sleeve_mask(hsv), 2)
+    occ, _ = occluder(hsv, st.bg_skin, st.bg_dark, st.occluder)
+    dets, obj_scale, notes = detect_objects(hsv, st.apps, plane, table, occ)
+    st.notes += notes
+    st.obj_scale = obj_scale
+    st.plane = plane.with_scale(obj_scale)
+    st.init_frame = frame
+    for name in st.objects:
+        d = dets.get(name)
+        if d is not None:
+            pix = hsv[d.blob.y0 : d.blob.y1, d.blob.x0 : d.blob.x1][d.blob.mask]
+            st.apps[name] = learn(st.apps[name], pix, float(d.blob.area))
+    st.groups = colour_groups(st.apps)
+    st.group_list = list(st.groups.values())
+    grow_footprints(st, hsv, occ, dets)
+    for name in st.objects:
+        a = st.apps[name]
+        d = dets.get(name)
+        tr = ObjectTrack(name, a.color, a.static, "unseen")
+        if d is not None:
+            tr.state = "present"
+            tr.rests.append(Rest(name, frame, frame, d.blob, d.blob, "initial"))
+        elif a.hue is None:
+            st.notes.append(f"{name}: achromatic and not found; it is not tracked")
+        st.tracks[name] = tr
+    if st.drawer is not None and st.drawer in dets:
+        init_drawer(st, dets[st.drawer])
+    st.started = True
