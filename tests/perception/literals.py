@@ -4,7 +4,8 @@ Every tuned threshold of the vision backend lives in :class:`~longvil.perception
 a test lists the numbers written in a module's code with :func:`numeric_literals` and fails on
 any outside an allowed set of arithmetic constants (zero, one, two, a half, minus one, the 8-bit
 range).  ``True``/``False`` are not numbers here; a negative number counts as one literal
-(``-1``, not ``1``).  A line that must keep another number (a format width, an array's shape
+(``-1``, not ``1``); a plain index (``frames[-2]``, ``box[3]``: the subscript is the number
+itself, not a slice) is no threshold and is not listed.  A line that must keep another number (a format width, an array's shape
 that is no threshold) says so with a trailing ``# literal: <why>`` comment and is skipped.
 
     from tests.perception.literals import numeric_literals
@@ -48,8 +49,13 @@ def numeric_literals(path: Path, allowed: Iterable[float] = ARITHMETIC) -> list[
     ok = frozenset(allowed)
     exempt = _exempt_lines(source)
     negated: set[int] = set()
+    indices = {id(n.slice) for n in ast.walk(tree) if isinstance(n, ast.Subscript)}
     out: list[tuple[int, float]] = []
     for node in ast.walk(tree):
+        if id(node) in indices:
+            if isinstance(node, ast.UnaryOp):
+                negated.add(id(node.operand))  # frames[-3]: the 3 is part of the index
+            continue
         value: float | None = None
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
             inner = _number(node.operand)

@@ -23,8 +23,10 @@ class TrackingConfig(BaseModel):
     confirm_s: float = Field(
         0.2,
         gt=0,
-        description="Seconds a new blob must stay still, clear of the hand, to count as an arrival (also how "
-        "long the drawer's tray must read one level to be at rest).  Origin not recorded.",
+        description=(
+            "Seconds a new blob must stay still, clear of the hand, to count as an arrival (also "
+            "how long the drawer's tray must read one level to be at rest).  Origin not recorded."
+        ),
     )
     confirm_min_frames: int = Field(
         2, ge=1, description="The least number of analysed frames ``confirm_s`` may round to."
@@ -32,41 +34,54 @@ class TrackingConfig(BaseModel):
     arrival_min_visible_fraction: float = Field(
         0.12,
         gt=0,
-        description="The least of an object (fraction of its learned silhouette area) that shows it arrived; "
-        "also the smallest arrival/silhouette area ratio a waiting object accepts.  Behind the "
-        "box's wall only a sliver of a lying vegetable can be seen (seed 777 level-3 videos).",
+        description=(
+            "The least of an object (fraction of its learned silhouette area) that shows it "
+            "arrived; also the smallest arrival/silhouette area ratio a waiting object accepts. "
+            "Behind the box's wall only a sliver of a lying vegetable can be seen (seed 777 "
+            "level-3 videos)."
+        ),
     )
     arrival_max_area_ratio: float = Field(
         3.0,
         gt=0,
-        description="The largest arrival/silhouette area ratio a waiting object accepts: a bigger blob of its "
-        "colour is something else (or two objects merged).  Origin not recorded; issue 16 found "
-        "a purple prism's put-down rejected by it under a cool cast (colour model learned from a "
-        "fragment).",
+        description=(
+            "The largest arrival/silhouette area ratio a waiting object accepts: a bigger blob of "
+            "its colour is something else (or two objects merged).  Origin not recorded; issue 16 "
+            "found a purple prism's put-down rejected by it under a cool cast (colour model "
+            "learned from a fragment)."
+        ),
     )
     arrival_min_area_px: int = Field(
         8,
         ge=1,
-        description="Blobs smaller than this (analysed pixels) are never arrivals.  Origin not recorded.",
+        description=(
+            "Blobs smaller than this (analysed pixels) are never arrivals.  Origin not recorded."
+        ),
     )
     arrival_default_area_px: float = Field(
         40.0,
         gt=0,
-        description="The silhouette area (analysed pixels) assumed for a waiting object never seen, when "
-        "sizing the smallest arrival.  Origin not recorded.",
+        description=(
+            "The silhouette area (analysed pixels) assumed for a waiting object never seen, when "
+            "sizing the smallest arrival.  Origin not recorded."
+        ),
     )
     arrival_settle_radius_ratio: float = Field(
         0.5,
         gt=0,
-        description="An arrival dates from the first frame since which its centre stayed within this many "
-        "√area of where it is now (the hand's partial occlusion moves a silhouette's centre a "
-        "little).  Origin not recorded.",
+        description=(
+            "An arrival dates from the first frame since which its centre stayed within this many "
+            "√area of where it is now (the hand's partial occlusion moves a silhouette's centre a "
+            "little).  Origin not recorded."
+        ),
     )
     still_shift_min_px: float = Field(
         2.5,
         gt=0,
-        description="A candidate is still while its centre stays within max(this, still_shift_ratio √area) "
-        "analysed pixels of where it first stood.  Origin not recorded.",
+        description=(
+            "A candidate is still while its centre stays within max(this, still_shift_ratio √area) "
+            "analysed pixels of where it first stood.  Origin not recorded."
+        ),
     )
     still_shift_ratio: float = Field(
         0.15, gt=0, description="See ``still_shift_min_px`` (in √area).  Origin not recorded."
@@ -74,20 +89,26 @@ class TrackingConfig(BaseModel):
     still_area_ratio_min: float = Field(
         0.65,
         gt=0,
-        description="A still candidate keeps at least this fraction of the area it first had.  Origin not "
-        "recorded.",
+        description=(
+            "A still candidate keeps at least this fraction of the area it first had.  Origin not "
+            "recorded."
+        ),
     )
     still_area_ratio_max: float = Field(
         1.5,
         gt=0,
-        description="A still candidate keeps at most this multiple of the area it first had.  Origin not "
-        "recorded.",
+        description=(
+            "A still candidate keeps at most this multiple of the area it first had.  Origin not "
+            "recorded."
+        ),
     )
     match_min_px: float = Field(
         3.0,
         gt=0,
-        description="A blob is the same candidate as one of the last frame when their centres are within "
-        "max(this, match_ratio √area) analysed pixels.  Origin not recorded.",
+        description=(
+            "A blob is the same candidate as one of the last frame when their centres are within "
+            "max(this, match_ratio √area) analysed pixels.  Origin not recorded."
+        ),
     )
     match_ratio: float = Field(
         0.6, gt=0, description="See ``match_min_px`` (in √area).  Origin not recorded."
@@ -95,186 +116,243 @@ class TrackingConfig(BaseModel):
     candidate_history_frames: int = Field(
         200,
         ge=1,
-        description="Analysed frames of a candidate's centre kept to date its arrival (about 13 s at 15 "
-        "analysed frames per second).  Origin not recorded.",
+        description=(
+            "Analysed frames of a candidate's centre kept to date its arrival (about 13 s at 15 "
+            "analysed frames per second).  Origin not recorded."
+        ),
     )
     flicker_keep_s: float = Field(
         0.25,
         gt=0,
-        description="A candidate not seen for up to this long (at least ``flicker_keep_min_frames``) is "
-        "kept: a flicker of the colour mask is not a pick-up.  Origin not recorded.",
+        description=(
+            "A candidate not seen for up to this long (at least ``flicker_keep_min_frames``) is "
+            "kept: a flicker of the colour mask is not a pick-up.  Origin not recorded."
+        ),
     )
     flicker_keep_min_frames: int = Field(2, ge=1, description="See ``flicker_keep_s``.")
     long_still_s: float = Field(
         1.0,
         gt=0,
-        description="A candidate still this long under the hand was put down there, even if the hand never "
-        "left it: gone again, it was taken again (put_down_under_the_hand_clean.mp4, seed 3030 "
-        "level3_16_vegetablesorting_1).",
+        description=(
+            "A candidate still this long under the hand was put down there, even if the hand never "
+            "left it: gone again, it was taken again (put_down_under_the_hand_clean.mp4, seed 3030 "
+            "level3_16_vegetablesorting_1)."
+        ),
     )
     carried_off_ratio: float = Field(
         0.6,
         gt=0,
-        description="A put-down candidate (still for ``long_still_s``) that shows up more than this many "
-        "√area from where it stood is being carried off.  Origin not recorded.",
+        description=(
+            "A put-down candidate (still for ``long_still_s``) that shows up more than this many "
+            "√area from where it stood is being carried off.  Origin not recorded."
+        ),
     )
     parked_missing_s: float = Field(
         1.5,
         gt=0,
-        description="A put-down candidate out of sight this long was carried off (not just hidden under the "
-        "hand).  Origin not recorded.",
+        description=(
+            "A put-down candidate out of sight this long was carried off (not just hidden under "
+            "the hand).  Origin not recorded."
+        ),
     )
 
     # -- claims: which waiting object of a colour an arrival belongs to ---------------------
     claim_recency_per_s: float = Field(
         0.05,
         gt=0,
-        description="Score per second since an object left its place: of objects of one colour, the one that "
-        "left most recently gets the arrival.  Origin not recorded.",
+        description=(
+            "Score per second since an object left its place: of objects of one colour, the one "
+            "that left most recently gets the arrival.  Origin not recorded."
+        ),
     )
     claim_in_tray_bonus: float = Field(
         1.0,
         gt=0,
-        description="Score taken off an object hidden in the drawer for an arrival inside the open tray's "
-        "box (it rode the drawer out).  Origin not recorded.",
+        description=(
+            "Score taken off an object hidden in the drawer for an arrival inside the open tray's "
+            "box (it rode the drawer out).  Origin not recorded."
+        ),
     )
     claim_hidden_penalty: float = Field(
         3.0,
         gt=0,
-        description="Score added for an object hidden in the drawer when the arrival is outside the tray.  "
-        "Origin not recorded.",
+        description=(
+            "Score added for an object hidden in the drawer when the arrival is outside the tray. "
+            "Origin not recorded."
+        ),
     )
     min_carry_s: float = Field(
         0.4,
         gt=0,
-        description="The least time (s) between the hand taking an object from its place and putting it "
-        "down elsewhere: an arrival seen sooner after (or before) is another object of its "
-        "colour (same_colour_handed_back_to_back_clean.mp4, seed 2027 "
-        "level3_18_vegetablesorting_1, commit e68221f).",
+        description=(
+            "The least time (s) between the hand taking an object from its place and putting it "
+            "down elsewhere: an arrival seen sooner after (or before) is another object of its "
+            "colour (same_colour_handed_back_to_back_clean.mp4, seed 2027 "
+            "level3_18_vegetablesorting_1, commit e68221f)."
+        ),
     )
     retake_mate_s: float = Field(
         1.0,
         gt=0,
-        description="An object judged taken again under the hand within this long of another of its colour "
-        "leaving its place, and seen again where it was put, was never taken "
-        "(same_colour_handed_back_to_back_clean.mp4, commit e68221f).",
+        description=(
+            "An object judged taken again under the hand within this long of another of its colour "
+            "leaving its place, and seen again where it was put, was never taken "
+            "(same_colour_handed_back_to_back_clean.mp4, commit e68221f)."
+        ),
     )
     retake_min_box_iou: float = Field(
         0.5,
         gt=0,
-        description="... 'seen again where it was put': the arrival's box overlaps the put-down's box by "
-        "at least this intersection over union (commit e68221f).",
+        description=(
+            "... 'seen again where it was put': the arrival's box overlaps the put-down's box by "
+            "at least this intersection over union (commit e68221f)."
+        ),
     )
 
     # -- resting objects: present, touched, gone -------------------------------------------
     hand_reach_m: float = Field(
         0.10,
         gt=0,
-        description="How far (m on the table) from its lowest point the hand reaches: what the occluder "
-        "covers beyond is forearm, which does not hold what it lies beside.  Origin not recorded.",
+        description=(
+            "How far (m on the table) from its lowest point the hand reaches: what the occluder "
+            "covers beyond is forearm, which does not hold what it lies beside.  Origin not "
+            "recorded."
+        ),
     )
     touch_min_fraction: float = Field(
         0.03,
         gt=0,
-        description="A resting object is touched when at least this fraction of its footprint is under the "
-        "hand region.  Origin not recorded.",
+        description=(
+            "A resting object is touched when at least this fraction of its footprint is under the "
+            "hand region.  Origin not recorded."
+        ),
     )
     judge_min_visible_fraction: float = Field(
         0.6,
         gt=0,
-        description="A footprint is judged (present/empty) only while at least this fraction of it is not "
-        "covered by the hand or another object.  Origin not recorded.",
+        description=(
+            "A footprint is judged (present/empty) only while at least this fraction of it is not "
+            "covered by the hand or another object.  Origin not recorded."
+        ),
     )
     present_match_fraction: float = Field(
         0.55,
         gt=0,
-        description="Fraction of a footprint's visible pixels that must keep the object's colour for its "
-        "silhouette to be refreshed (followed for camera drift).  Origin not recorded.",
+        description=(
+            "Fraction of a footprint's visible pixels that must keep the object's colour for its "
+            "silhouette to be refreshed (followed for camera drift).  Origin not recorded."
+        ),
     )
     absent_match_fraction: float = Field(
         0.25,
         gt=0,
-        description="A footprint whose visible pixels keep less than this fraction of the object's colour "
-        "(and are at least ``bare_min_fraction`` bare) is empty.  Origin not recorded.",
+        description=(
+            "A footprint whose visible pixels keep less than this fraction of the object's colour "
+            "(and are at least ``bare_min_fraction`` bare) is empty.  Origin not recorded."
+        ),
     )
     bare_min_fraction: float = Field(
         0.5,
         gt=0,
-        description="The least fraction of a footprint's visible pixels that must look like bare table for "
-        "it to be empty (or, with a quarter to a half of its colour left and the hand gone, "
-        "looked at for a put-down nearby: moved_nearby_complex.mp4, commit e68221f).",
+        description=(
+            "The least fraction of a footprint's visible pixels that must look like bare table for "
+            "it to be empty (or, with a quarter to a half of its colour left and the hand gone, "
+            "looked at for a put-down nearby: moved_nearby_complex.mp4, commit e68221f)."
+        ),
     )
     absent_frames: int = Field(
         2,
         ge=1,
-        description="Consecutive analysed frames a footprint must be empty for its object to have left.  "
-        "Origin not recorded.",
+        description=(
+            "Consecutive analysed frames a footprint must be empty for its object to have left. "
+            "Origin not recorded."
+        ),
     )
     bare_max_saturation: float = Field(
         70.0,
         gt=0,
-        description="Bare table (what an empty place looks like) has HSV saturation (8-bit) below this.  "
-        "Origin not recorded.",
+        description=(
+            "Bare table (what an empty place looks like) has HSV saturation (8-bit) below this. "
+            "Origin not recorded."
+        ),
     )
     bare_min_value_fraction: float = Field(
         0.35,
         gt=0,
-        description="... and a brightness above this fraction of the table's median (a shadow on the table "
-        "is still bare).  Origin not recorded.",
+        description=(
+            "... and a brightness above this fraction of the table's median (a shadow on the table "
+            "is still bare).  Origin not recorded."
+        ),
     )
     table_value_default: float = Field(
         180.0,
         gt=0,
-        description="The table's brightness (8-bit HSV value) assumed when the first frame shows no table.  "
-        "Origin not recorded.",
+        description=(
+            "The table's brightness (8-bit HSV value) assumed when the first frame shows no table. "
+            "Origin not recorded."
+        ),
     )
     refresh_pad_min_px: int = Field(
         4,
         ge=1,
-        description="A footprint is followed (camera drift) within a window of max(this, half its size) "
-        "analysed pixels around it.  Origin not recorded.",
+        description=(
+            "A footprint is followed (camera drift) within a window of max(this, half its size) "
+            "analysed pixels around it.  Origin not recorded."
+        ),
     )
     refresh_area_ratio_min: float = Field(
         0.75,
         gt=0,
-        description="A refreshed silhouette keeps at least this fraction of the footprint's area.  Origin "
-        "not recorded.",
+        description=(
+            "A refreshed silhouette keeps at least this fraction of the footprint's area.  Origin "
+            "not recorded."
+        ),
     )
     refresh_area_ratio_max: float = Field(
         1.33,
         gt=0,
-        description="A refreshed silhouette keeps at most this multiple of the footprint's area.  Origin "
-        "not recorded.",
+        description=(
+            "A refreshed silhouette keeps at most this multiple of the footprint's area.  Origin "
+            "not recorded."
+        ),
     )
     moved_shift_ratio: float = Field(
         0.45,
         gt=0,
-        description="How far (in √area) an object's silhouette, next to its place, must have shifted since "
-        "the hand touched it to be a move: put down so near that the places overlap "
-        "(moved_nearby_complex.mp4, seed 7373 level3_10_blockmanipulation_1, commit e68221f).",
+        description=(
+            "How far (in √area) an object's silhouette, next to its place, must have shifted since "
+            "the hand touched it to be a move: put down so near that the places overlap "
+            "(moved_nearby_complex.mp4, seed 7373 level3_10_blockmanipulation_1, commit e68221f)."
+        ),
     )
     unclutter_area_fraction: float = Field(
         0.75,
         gt=0,
-        description="When an object leaves, unexplained blobs of its colour learned as clutter since the "
-        "start, at least this fraction of its area (the clutter mask is dilated) and away from "
-        "the others of its colour, are clutter no more (same_colour_handed_back_to_back_clean.mp4, "
-        "commit e68221f).",
+        description=(
+            "When an object leaves, unexplained blobs of its colour learned as clutter since the "
+            "start, at least this fraction of its area (the clutter mask is dilated) and away from "
+            "the others of its colour, are clutter no more "
+            "(same_colour_handed_back_to_back_clean.mp4, commit e68221f)."
+        ),
     )
     adjoin_pad_ratio: float = Field(
         0.5,
         gt=0,
-        description="A blob adjoins another object of its colour when its box reaches within this many √area "
-        "of that object's box (such clutter stays clutter).  Commit e68221f.",
+        description=(
+            "A blob adjoins another object of its colour when its box reaches within this many "
+            "√area of that object's box (such clutter stays clutter).  Commit e68221f."
+        ),
     )
 
     # -- clutter and occluder ---------------------------------------------------------------
     clutter_refresh_s: float = Field(
         0.5,
         gt=0,
-        description="While nothing of a colour is away, what of it no footprint explains is learned as "
-        "clutter every this many seconds, and kept only if seen at both of two such times (a "
-        "vegetable's green stem next to the green block).  Origin not recorded.",
+        description=(
+            "While nothing of a colour is away, what of it no footprint explains is learned as "
+            "clutter every this many seconds, and kept only if seen at both of two such times (a "
+            "vegetable's green stem next to the green block).  Origin not recorded."
+        ),
     )
     clutter_hand_margin_px: int = Field(
         6, ge=1, description="Clutter is learned only this far (analysed pixels) from the occluder."
@@ -282,13 +360,17 @@ class TrackingConfig(BaseModel):
     clutter_dilate_px: int = Field(
         3,
         ge=1,
-        description="Learned clutter is grown by this many analysed pixels.  Origin not recorded.",
+        description=(
+            "Learned clutter is grown by this many analysed pixels.  Origin not recorded."
+        ),
     )
     min_hand_area_px: int = Field(
         60,
         ge=1,
-        description="The occluder's smallest skin blob (analysed pixels), or one ``min_hand_area_share``-th "
-        "of the frame if larger.  Origin not recorded.",
+        description=(
+            "The occluder's smallest skin blob (analysed pixels), or one "
+            "``min_hand_area_share``-th of the frame if larger.  Origin not recorded."
+        ),
     )
     min_hand_area_share: int = Field(
         500, ge=1, description="See ``min_hand_area_px`` (a divisor of the frame area)."
@@ -296,8 +378,10 @@ class TrackingConfig(BaseModel):
     occluder_dilate_min_px: int = Field(
         2,
         ge=1,
-        description="The occluder is grown by max(this, frame width / ``occluder_dilate_width_share``) "
-        "analysed pixels.  Origin not recorded.",
+        description=(
+            "The occluder is grown by max(this, frame width / ``occluder_dilate_width_share``) "
+            "analysed pixels.  Origin not recorded."
+        ),
     )
     occluder_dilate_width_share: int = Field(
         120, ge=1, description="See ``occluder_dilate_min_px``."
@@ -305,16 +389,21 @@ class TrackingConfig(BaseModel):
     tip_band_px: int = Field(
         6,
         ge=1,
-        description="The hand's tip is the mean of its lowest this-many rows (analysed pixels).  Origin not "
-        "recorded.",
+        description=(
+            "The hand's tip is the mean of its lowest this-many rows (analysed pixels).  Origin "
+            "not recorded."
+        ),
     )
 
     # -- colour groups ----------------------------------------------------------------------
     label_value_spread_min: float = Field(
         30.0,
         gt=0,
-        description="A pixel's brightness distance to a colour group is scaled by max(this, "
-        "``label_value_spread_fraction`` × the group's brightness) (8-bit).  Origin not recorded.",
+        description=(
+            "A pixel's brightness distance to a colour group is scaled by max(this, "
+            "``label_value_spread_fraction`` × the group's brightness) (8-bit).  Origin not "
+            "recorded."
+        ),
     )
     label_value_spread_fraction: float = Field(
         0.35, gt=0, description="See ``label_value_spread_min``."
@@ -322,14 +411,18 @@ class TrackingConfig(BaseModel):
     label_value_weight: float = Field(
         0.6,
         gt=0,
-        description="Weight of the scaled brightness distance beside the hue distance when a pixel admitted "
-        "by several colour groups goes to the nearest.  Origin not recorded.",
+        description=(
+            "Weight of the scaled brightness distance beside the hue distance when a pixel "
+            "admitted by several colour groups goes to the nearest.  Origin not recorded."
+        ),
     )
     grow_pad_min_px: int = Field(
         3,
         ge=1,
-        description="At the start a detected footprint grows into connected pixels of its learned colour "
-        "within max(this, a third of its size) analysed pixels.  Origin not recorded.",
+        description=(
+            "At the start a detected footprint grows into connected pixels of its learned colour "
+            "within max(this, a third of its size) analysed pixels.  Origin not recorded."
+        ),
     )
     grow_pad_share: int = Field(
         3, ge=1, description="See ``grow_pad_min_px`` (a divisor of the footprint's size)."
@@ -337,55 +430,72 @@ class TrackingConfig(BaseModel):
     grow_max_area_ratio: float = Field(
         2.0,
         gt=0,
-        description="A grown footprint more than this multiple of the detected one is rejected (it ran into "
-        "something else).  Origin not recorded.",
+        description=(
+            "A grown footprint more than this multiple of the detected one is rejected (it ran "
+            "into something else).  Origin not recorded."
+        ),
     )
 
     # -- the drawer -------------------------------------------------------------------------
     drawer_inset_share: int = Field(
         8,
         ge=1,
-        description="The tray is read in the drawer's columns less one this-th of its width on each side.  "
-        "Origin not recorded.",
+        description=(
+            "The tray is read in the drawer's columns less one this-th of its width on each side. "
+            "Origin not recorded."
+        ),
     )
     drawer_carcass_share: int = Field(
         4,
         ge=1,
-        description="The top this-th of the drawer's first silhouette is its carcass (open or closed); only "
-        "drawer colour joined to it is the tray (drawer_untouched_complex.mp4, seed 777 "
-        "level3_18_tabletopcleanup_1, commit 144b441).",
+        description=(
+            "The top this-th of the drawer's first silhouette is its carcass (open or closed); "
+            "only drawer colour joined to it is the tray (drawer_untouched_complex.mp4, seed 777 "
+            "level3_18_tabletopcleanup_1, commit 144b441)."
+        ),
     )
     drawer_open_aspect_ratio: float = Field(
         0.85,
         gt=0,
-        description="The drawer is open at the start when its silhouette's aspect, relative to the closed "
-        "unit's expected image aspect, is below this (an open one shows the tray below it).  "
-        "Origin not recorded.",
+        description=(
+            "The drawer is open at the start when its silhouette's aspect, relative to the closed "
+            "unit's expected image aspect, is below this (an open one shows the tray below it). "
+            "Origin not recorded."
+        ),
     )
     tray_min_visible_fraction: float = Field(
         0.4,
         gt=0,
-        description="A tray reading needs at least this fraction of the drawer's columns free of the "
-        "occluder.  Origin not recorded.",
+        description=(
+            "A tray reading needs at least this fraction of the drawer's columns free of the "
+            "occluder.  Origin not recorded."
+        ),
     )
     tray_still_px: float = Field(
         2.0,
         gt=0,
-        description="Tray readings within this many analysed pixels of the run's median are one level.  "
-        "Origin not recorded.",
+        description=(
+            "Tray readings within this many analysed pixels of the run's median are one level. "
+            "Origin not recorded."
+        ),
     )
     tray_min_travel_px: float = Field(
         4.0,
         gt=0,
-        description="The tray has opened or closed when its level moves by more than max(this, "
-        "``tray_travel_fraction`` × the drawer's height) analysed pixels.  Origin not recorded.",
+        description=(
+            "The tray has opened or closed when its level moves by more than max(this, "
+            "``tray_travel_fraction`` × the drawer's height) analysed pixels.  Origin not "
+            "recorded."
+        ),
     )
     tray_travel_fraction: float = Field(0.22, gt=0, description="See ``tray_min_travel_px``.")
     tray_ride_margin_strides: int = Field(
         2,
         ge=0,
-        description="An object that left its place in the tray within this many analysed frames of a close "
-        "is hidden in it, not taken.  Origin not recorded.",
+        description=(
+            "An object that left its place in the tray within this many analysed frames of a close "
+            "is hidden in it, not taken.  Origin not recorded."
+        ),
     )
 
 
