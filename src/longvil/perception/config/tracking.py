@@ -84,7 +84,9 @@ class TrackingConfig(BaseModel):
         ),
     )
     still_shift_ratio: float = Field(
-        0.15, gt=0, description="See ``still_shift_min_px`` (in √area).  Origin not recorded."
+        0.15,
+        gt=0,
+        description="A still candidate's centre may move this many √area (or ``still_shift_min_px``, whichever is more).  Origin not recorded.",
     )
     still_area_ratio_min: float = Field(
         0.65,
@@ -111,7 +113,9 @@ class TrackingConfig(BaseModel):
         ),
     )
     match_ratio: float = Field(
-        0.6, gt=0, description="See ``match_min_px`` (in √area).  Origin not recorded."
+        0.6,
+        gt=0,
+        description="A blob matches a candidate of the last frame within this many √area of it (or ``match_min_px``, whichever is more).  Origin not recorded.",
     )
     candidate_history_frames: int = Field(
         200,
@@ -129,7 +133,11 @@ class TrackingConfig(BaseModel):
             "kept: a flicker of the colour mask is not a pick-up.  Origin not recorded."
         ),
     )
-    flicker_keep_min_frames: int = Field(2, ge=1, description="See ``flicker_keep_s``.")
+    flicker_keep_min_frames: int = Field(
+        2,
+        ge=1,
+        description="The least number of analysed frames an unseen candidate is kept (see ``flicker_keep_s``).",
+    )
     long_still_s: float = Field(
         1.0,
         gt=0,
@@ -373,7 +381,9 @@ class TrackingConfig(BaseModel):
         ),
     )
     min_hand_area_share: int = Field(
-        500, ge=1, description="See ``min_hand_area_px`` (a divisor of the frame area)."
+        500,
+        ge=1,
+        description="The occluder's smallest skin blob is at least the analysed frame's area divided by this (see ``min_hand_area_px``).  Origin not recorded.",
     )
     occluder_dilate_min_px: int = Field(
         2,
@@ -384,7 +394,9 @@ class TrackingConfig(BaseModel):
         ),
     )
     occluder_dilate_width_share: int = Field(
-        120, ge=1, description="See ``occluder_dilate_min_px``."
+        120,
+        ge=1,
+        description="The occluder grows by at least the analysed frame's width divided by this (see ``occluder_dilate_min_px``).  Origin not recorded.",
     )
     tip_band_px: int = Field(
         6,
@@ -406,7 +418,9 @@ class TrackingConfig(BaseModel):
         ),
     )
     label_value_spread_fraction: float = Field(
-        0.35, gt=0, description="See ``label_value_spread_min``."
+        0.35,
+        gt=0,
+        description="The brightness spread of a colour group as a fraction of its median brightness (see ``label_value_spread_min``).  Origin not recorded.",
     )
     label_value_weight: float = Field(
         0.6,
@@ -425,7 +439,9 @@ class TrackingConfig(BaseModel):
         ),
     )
     grow_pad_share: int = Field(
-        3, ge=1, description="See ``grow_pad_min_px`` (a divisor of the footprint's size)."
+        3,
+        ge=1,
+        description="A footprint grows at the start within its width (height) divided by this (see ``grow_pad_min_px``).  Origin not recorded.",
     )
     grow_max_area_ratio: float = Field(
         2.0,
@@ -488,7 +504,11 @@ class TrackingConfig(BaseModel):
             "recorded."
         ),
     )
-    tray_travel_fraction: float = Field(0.22, gt=0, description="See ``tray_min_travel_px``.")
+    tray_travel_fraction: float = Field(
+        0.22,
+        gt=0,
+        description="The tray's least travel for an open or close as a fraction of the drawer's height in the picture (see ``tray_min_travel_px``).  Origin not recorded.",
+    )
     tray_ride_margin_strides: int = Field(
         2,
         ge=0,

@@ -30,7 +30,6 @@ def init_drawer(st: TrackState, d: Detection) -> None:
     tray.carcass_rows = max(1, b.height // cfg.drawer_carcass_share)
     ratio = b.aspect / max(EPS, st.apps[d.name].shape.image_aspect())
     st.drawer_open_at_start = bool(ratio < cfg.drawer_open_aspect_ratio)
-    tray.is_open = st.drawer_open_at_start
     st.drawer_boxes["open" if st.drawer_open_at_start else "closed"] = (b.x0, b.y0, b.x1, b.y1)
 
 
@@ -102,7 +101,6 @@ def update_drawer(st: TrackState, frame: int, occ: Mask, dmask: Mask | None) -> 
     ):
         # the first event says how the drawer started, whatever its first look said
         st.drawer_open_at_start = op == "close"
-    tray.is_open = op == "open"
     tray.rest = (run[0][0], frame, level)
     after_drawer(st, event)
 

@@ -87,7 +87,9 @@ def empty_and_cover(
 
 
 def in_container(st: TrackState, b: Blob) -> bool:
-    """Does ``b``'s centre lie within a container's silhouette (box, bowl or drawer)?"""
+    """Does ``b``'s centre lie within a container's silhouette (box, bowl or drawer)?  There no
+    put-down nearby is looked for: what is put in next hides and jostles what lies inside
+    (commit e68221f, with moved_nearby_complex.mp4)."""
     for name, t in st.tracks.items():
         if t.static and t.rests and st.apps[name].shape.container:
             cb = t.rests[0].blob
@@ -97,7 +99,9 @@ def in_container(st: TrackState, b: Blob) -> bool:
 
 
 def holder(st: TrackState, tr: ObjectTrack) -> str | None:
-    """The colour group of a chromatic container (box, drawer) ``tr`` rests in, if any."""
+    """The colour group of a chromatic container (box, drawer) ``tr`` rests in, if any: its
+    colour inside ``tr``'s footprint is the container's floor, not a cover.  Origin not
+    recorded."""
     rest = tr.rest
     if rest is None or tr.static:
         return None

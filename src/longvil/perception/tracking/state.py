@@ -30,7 +30,6 @@ class TrayState:
     carcass_rows: int = 1  # rows at its top that are the carcass, open or closed
     rest: tuple[int, int, float] | None = None  # (start, last, bottom) of its level's rest
     run: list[tuple[int, float]] = field(default_factory=list)  # readings since, one level
-    is_open: bool | None = None
 
 
 @dataclass
