@@ -98,3 +98,19 @@ def test_a_threshold_set_through_vision_config_changes_the_tracking() -> None:
     assert a.tracking.drawer_events == []
     steps = [str(x) for p in a.planned if p.step for x in p.step.atomic()]
     assert "open()" not in steps and "place('drawer','into')" not in steps
+
+
+def test_a_tracking_threshold_is_set_from_a_file_and_checked(tmp_path: Path) -> None:
+    """``--vision-config FILE.json`` reaches the tracker's fields; a value out of range is one
+    clear error naming the field."""
+    from longvil.errors import ConfigError
+    from longvil.perception.config import load_vision_config
+
+    f = tmp_path / "v.json"
+    f.write_text('{"tracking": {"min_carry_s": 0.5}}')
+    cfg = load_vision_config(f)
+    assert cfg.tracking.min_carry_s == 0.5
+    assert cfg.tracking.confirm_s == TrackingConfig().confirm_s
+    f.write_text('{"tracking": {"confirm_s": -1}}')
+    with pytest.raises(ConfigError, match=r"tracking\.confirm_s"):
+        load_vision_config(f)

@@ -372,6 +372,55 @@ class TrackingConfig(BaseModel):
             "Learned clutter is grown by this many analysed pixels.  Origin not recorded."
         ),
     )
+    speck_open_px: int = Field(
+        1,
+        ge=0,
+        description=(
+            "Radius (analysed pixels) of the morphological opening that removes specks from a "
+            "colour's unexplained pixels before they are clutter or candidates.  Origin not "
+            "recorded."
+        ),
+    )
+    explained_margin_px: int = Field(
+        2,
+        ge=0,
+        description=(
+            "The present footprints of a colour explain its pixels up to this far (analysed "
+            "pixels) around them.  Origin not recorded."
+        ),
+    )
+    clutter_first_margin_px: int = Field(
+        2,
+        ge=0,
+        description=(
+            "The clutter first learned (at the start) is grown by this many analysed pixels "
+            "before what appears since is compared with it.  Commit e68221f."
+        ),
+    )
+    hand_contact_margin_px: int = Field(
+        1,
+        ge=0,
+        description=(
+            "A candidate touches the hand when it overlaps the hand region grown by this many "
+            "analysed pixels (a touched candidate is not yet an arrival).  Origin not recorded."
+        ),
+    )
+    in_hand_margin_px: int = Field(
+        2,
+        ge=0,
+        description=(
+            "A refreshed silhouette within this many analysed pixels of the hand is still in "
+            "the hand and not taken as the footprint.  Origin not recorded."
+        ),
+    )
+    background_margin_px: int = Field(
+        2,
+        ge=0,
+        description=(
+            "Skin- and sleeve-coloured background of the first frame, grown by this many "
+            "analysed pixels, is never the occluder.  Origin not recorded."
+        ),
+    )
     min_hand_area_px: int = Field(
         60,
         ge=1,

@@ -21,14 +21,15 @@ ORIGIN = {"missing": "placed", "hidden": "rode-drawer", "unseen": "late"}
 
 
 def explained(st: TrackState, g: Group) -> Mask:
-    """What the footprints of ``g``'s present objects explain (grown by two pixels)."""
+    """What the footprints of ``g``'s present objects explain (grown by
+    ``explained_margin_px``)."""
     out = np.zeros(st.shape, dtype=bool)
     for n in g.members:
         r = st.tracks[n].rest
         if r is not None and st.tracks[n].state == "present":
             bb = r.blob
             out[bb.y0 : bb.y1, bb.x0 : bb.x1] |= bb.mask
-    return dilate(out, 2)
+    return dilate(out, st.config.explained_margin_px)
 
 
 def learn_clutter(st: TrackState, g: Group, occ: Mask, gmask: Mask) -> None:
@@ -40,12 +41,13 @@ def learn_clutter(st: TrackState, g: Group, occ: Mask, gmask: Mask) -> None:
     cfg = st.config
     every = max(1, round(cfg.clutter_refresh_s * st.fps / st.stride))
     if len(st.frames) % every == 1 or g.clutter is None:
-        free = open_mask(gmask & ~explained(st, g) & ~dilate(occ, cfg.clutter_hand_margin_px), 1)
+        away = ~dilate(occ, cfg.clutter_hand_margin_px)
+        free = open_mask(gmask & ~explained(st, g) & away, cfg.speck_open_px)
         seen_free = dilate(free, cfg.clutter_dilate_px)
         g.clutter = seen_free if g.clutter_seen is None else seen_free & g.clutter_seen
         g.clutter_seen = seen_free
         if g.clutter_first is None:
-            g.clutter_first = dilate(seen_free, 2)
+            g.clutter_first = dilate(seen_free, cfg.clutter_first_margin_px)
 
 
 def is_still(st: TrackState, c: Blob, prev: Candidate) -> bool:
@@ -139,12 +141,12 @@ def arrivals(st: TrackState, g: Group, frame: int, occ: Mask, hand: Mask, gmask:
         g.candidates.clear()
         learn_clutter(st, g, occ, gmask)
         return
-    free = open_mask(gmask & ~explained(st, g), 1)
+    free = open_mask(gmask & ~explained(st, g), cfg.speck_open_px)
     if g.clutter is not None:
         free &= ~g.clutter
     smallest = min(st.apps[t.name].area or cfg.arrival_default_area_px for t in waiting)
     min_area = max(cfg.arrival_min_area_px, int(cfg.arrival_min_visible_fraction * smallest))
-    occ_wide = dilate(hand, 1)
+    occ_wide = dilate(hand, cfg.hand_contact_margin_px)
     long_still = max(st.confirm_frames + 1, st.frames_for(cfg.long_still_s))
     new: list[Candidate] = []
     retaken: list[Candidate] = []

@@ -53,7 +53,7 @@ def refresh(
     # a component reaching the window's edge is not this object alone
     if union[0, :].any() or union[-1, :].any() or union[:, 0].any() or union[:, -1].any():
         return
-    if (dilate(union, 2) & hand[y0:y1, x0:x1]).any():  # still in the hand
+    if (dilate(union, cfg.in_hand_margin_px) & hand[y0:y1, x0:x1]).any():  # still in the hand
         return
     nb = blob_of(union, x0, y0)
     if nb is None:

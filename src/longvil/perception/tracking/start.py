@@ -60,8 +60,9 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
     st.table_val = (
         float(np.median(hsv[..., 2][table])) if table.any() else st.config.table_value_default
     )
-    st.bg_skin = dilate(skin_mask(hsv), 2)
-    st.bg_dark = dilate(sleeve_mask(hsv), 2)
+    margin = st.config.background_margin_px
+    st.bg_skin = dilate(skin_mask(hsv), margin)
+    st.bg_dark = dilate(sleeve_mask(hsv), margin)
     occ, _ = occluder(hsv, st.bg_skin, st.bg_dark, st.occluder)
     dets, obj_scale, notes = detect_objects(hsv, st.apps, plane, table, occ)
     st.notes += notes
