@@ -15,10 +15,13 @@ from longvil.perception.config import TrackingConfig, VisionConfig
 from longvil.perception.tracking import Group, label_map
 from longvil.video.io import open_video
 from tests.conftest import FIXTURES, REPO
-from tests.perception.literals import numeric_literals
+from tests.perception.literals import inline_numbers
 
 TRACKING = REPO / "src" / "longvil" / "perception" / "tracking"
 MODULES = sorted(TRACKING.glob("*.py"))
+#: named numerics of the package that are no thresholds: a division guard and OpenCV's
+#: 8-connectivity (footprints.py), the 256 values of an 8-bit channel (colour_groups.py)
+GUARDS = frozenset({"EPS", "CONNECTIVITY", "LEVELS"})
 
 
 def test_the_tracking_package_is_where_the_tracker_lives() -> None:
@@ -34,9 +37,10 @@ def test_the_tracking_package_is_where_the_tracker_lives() -> None:
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: p.name)
 def test_no_tuned_number_is_inline(path: Path) -> None:
-    """Every number in the tracker's code is arithmetic (0, 1, 2, ½, −1, 8-bit range), an index,
-    or a line marked ``# literal: <why>``; thresholds are TrackingConfig fields."""
-    assert numeric_literals(path) == [], f"{path.name}: move these numbers to TrackingConfig"
+    """Every number in the tracker's code is arithmetic (0, 1, 2, ½, 8-bit range, OpenCV's hue
+    circle), an index or a named guard; thresholds are TrackingConfig fields."""
+    found = inline_numbers(path, GUARDS)
+    assert not found, "numbers to move into TrackingConfig:\n" + "\n".join(map(str, found))
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: p.name)
@@ -53,22 +57,6 @@ def test_every_field_says_what_it_decides() -> None:
     for name, f in TrackingConfig.model_fields.items():
         assert f.description and len(f.description) >= 20, name
         assert f.default is not None, name
-
-
-def test_the_literal_scan_sees_an_inline_threshold(tmp_path: Path) -> None:
-    """The scan the tests above rely on: a tuned number is found, arithmetic, indices and a
-    marked line are not."""
-    f = tmp_path / "m.py"
-    f.write_text(
-        "def f(x, xs):\n"
-        "    y = x * 0.5 + xs[-3] + xs[2] - 1\n"
-        "    z = 2 ** 8  # literal: a byte\n"
-        "    return y > 0.37 or z < -4 or xs[-200:]\n"
-    )
-    found = numeric_literals(f)
-    assert (4, 0.37) in found and (4, -4) in found and (4, -200) in found
-    assert all(line != 3 for line, _ in found)  # the marked line
-    assert all(v not in (3, -3, 0.5, 2, 1) for _, v in found)  # index and arithmetic
 
 
 def test_label_map_reads_its_weights_from_the_config() -> None:

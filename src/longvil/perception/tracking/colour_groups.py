@@ -16,7 +16,9 @@ from longvil.perception.segment import Image
 from longvil.perception.tracking.records import Group
 
 #: OpenCV's 8-bit hue runs over half-degrees, 0-179
-HUE_RANGE = 180  # literal: OpenCV's hue range
+HUE_RANGE = 180
+#: the values of an 8-bit channel (the label map's lookup tables have one entry each)
+LEVELS = 256
 
 
 def colour_groups(apps: dict[str, Appearance]) -> dict[str, Group]:
@@ -62,9 +64,9 @@ def label_map(
     # Every term depends on one 8-bit channel: it is worked out once per channel value (a
     # 256-entry table, with exactly the per-pixel arithmetic) and looked up per pixel — and
     # only for the pixels saturated enough for some group (the table and the hand are not).
-    levels = np.arange(256, dtype=np.uint8)
+    levels = np.arange(LEVELS, dtype=np.uint8)
     vf = levels.astype(np.float32)
-    sat_ok = np.zeros(256, dtype=bool)
+    sat_ok = np.zeros(LEVELS, dtype=bool)
     for g in groups:
         sat_ok |= levels >= g.sat_min
     idx = np.flatnonzero(_lookup(s, sat_ok))

@@ -28,7 +28,8 @@ def init_drawer(st: TrackState, d: Detection) -> None:
     tray.cols = (b.x0 + inset, b.x1 - inset)
     tray.top = b.y0
     tray.carcass_rows = max(1, b.height // cfg.drawer_carcass_share)
-    ratio = b.aspect / max(EPS, st.apps[d.name].shape.image_aspect())
+    aspect = st.apps[d.name].shape.image_aspect(st.scene.appearance.camera_elevation_deg)
+    ratio = b.aspect / max(EPS, aspect)
     st.drawer_open_at_start = bool(ratio < cfg.drawer_open_aspect_ratio)
     st.drawer_boxes["open" if st.drawer_open_at_start else "closed"] = (b.x0, b.y0, b.x1, b.y1)
 

@@ -14,9 +14,9 @@ from longvil.perception.segment import Blob, Mask, blob_of
 from longvil.perception.tracking.records import Candidate
 
 #: pixel neighbourhood of a connected component (OpenCV's 8-connectivity)
-CONNECTIVITY = 8  # literal: 8-connected components
+CONNECTIVITY = 8
 #: guard against division by zero (a scale or an aspect)
-EPS = 1e-6  # literal: division guard
+EPS = 1e-6
 
 
 def overlap_fraction(b: Blob, mask: Mask) -> float:

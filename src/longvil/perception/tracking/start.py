@@ -56,7 +56,7 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
     h, w = hsv.shape[:2]
     st.shape = (h, w)
     st.occluder = occluder_params(st, h, w)
-    plane, table = estimate_table_plane(rgb)
+    plane, table = estimate_table_plane(rgb, st.scene.table)
     st.table_val = (
         float(np.median(hsv[..., 2][table])) if table.any() else st.config.table_value_default
     )
@@ -64,7 +64,7 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
     st.bg_skin = dilate(skin_mask(hsv), margin)
     st.bg_dark = dilate(sleeve_mask(hsv), margin)
     occ, _ = occluder(hsv, st.bg_skin, st.bg_dark, st.occluder)
-    dets, obj_scale, notes = detect_objects(hsv, st.apps, plane, table, occ)
+    dets, obj_scale, notes = detect_objects(hsv, st.apps, plane, table, occ, st.scene)
     st.notes += notes
     st.obj_scale = obj_scale
     st.plane = plane.with_scale(obj_scale)
@@ -73,7 +73,7 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
         d = dets.get(name)
         if d is not None:
             pix = hsv[d.blob.y0 : d.blob.y1, d.blob.x0 : d.blob.x1][d.blob.mask]
-            st.apps[name] = learn(st.apps[name], pix, float(d.blob.area))
+            st.apps[name] = learn(st.apps[name], pix, float(d.blob.area), st.scene.appearance)
     st.groups = colour_groups(st.apps)
     st.group_list = list(st.groups.values())
     grow_footprints(st, hsv, occ, dets)

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 
 from longvil.perception.colour import ColourCast
+from longvil.perception.config.scene import SceneConfig
 from longvil.perception.config.tracking import TrackingConfig
 from longvil.perception.objects import Appearance
 from longvil.perception.segment import Mask, OccluderParams
@@ -42,6 +43,7 @@ class TrackState:
     stride: int
     scale: float
     config: TrackingConfig
+    scene: SceneConfig  # detection, appearance and table-plane thresholds
     apps: dict[str, Appearance]
     drawer: str | None  # the drawer's name, if the object list has one
     notes: list[str] = field(default_factory=list)

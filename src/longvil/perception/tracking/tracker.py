@@ -10,6 +10,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from longvil.perception.colour import estimate_cast
+from longvil.perception.config.scene import SceneConfig
 from longvil.perception.config.tracking import TrackingConfig
 from longvil.perception.objects import appearances_for
 from longvil.perception.segment import Image, occluder_mask, to_hsv
@@ -41,11 +42,14 @@ class Tracker:
         stride: int,
         scale: float,
         config: TrackingConfig,
+        scene: SceneConfig,
     ) -> None:
         objects = list(object_list)
-        apps = appearances_for(objects)
+        apps = appearances_for(objects, scene.appearance)
         drawer = next((n for n in objects if apps[n].kind.value == "drawer"), None)
-        self.state = TrackState(objects, fps, frame_count, stride, scale, config, apps, drawer)
+        self.state = TrackState(
+            objects, fps, frame_count, stride, scale, config, scene, apps, drawer
+        )
 
     def feed(self, frame: int, rgb: Image) -> None:
         """Track one analysed frame (``frame``: its index in the video)."""
@@ -53,7 +57,7 @@ class Tracker:
         if not st.started:
             # the video's colour cast, from the table of the first (hand-free) frame: every
             # colour from here on is judged with it removed
-            st.colour = estimate_cast(rgb, table_region(rgb))
+            st.colour = estimate_cast(rgb, table_region(rgb, st.scene.table))
         rgb = st.colour.apply(rgb)
         hsv = to_hsv(rgb)
         if not st.started:
@@ -134,10 +138,12 @@ def track(
     stride: int,
     scale: float,
     config: TrackingConfig,
+    scene: SceneConfig,
 ) -> Tracking:
     """Track ``object_list`` through ``(video frame, analysed RGB frame)`` pairs, in order,
-    with the thresholds of ``config``."""
-    tracker = Tracker(object_list, fps, frame_count, stride, scale, config)
+    with the tracker's thresholds ``config`` and ``scene``'s for detection, appearance and the
+    table plane."""
+    tracker = Tracker(object_list, fps, frame_count, stride, scale, config, scene)
     for idx, rgb in frames:
         tracker.feed(idx, rgb)
     return tracker.finish()
