@@ -22,6 +22,7 @@ END = "<!-- END VISIONCONFIG TABLES -->"
 
 #: a field's unit, from the end of its name
 _UNITS: tuple[tuple[str, str], ...] = (
+    ("_per_s", "per s (video time)"),
     ("_px", "px (analysed frame)"),
     ("_m", "m (table plane)"),
     ("_s", "s (video time)"),
@@ -29,6 +30,10 @@ _UNITS: tuple[tuple[str, str], ...] = (
     ("_hsv", "OpenCV HSV units"),
     ("_mb", "MiB"),
     ("_frac", "fraction"),
+    ("_fraction", "fraction"),
+    ("_frames", "frames"),
+    ("_fps", "frames per s"),
+    ("_iou", "intersection over union"),
     ("_ratio", "ratio"),
     ("_percentile", "percentile"),
     ("_log", "natural log"),
