@@ -44,11 +44,28 @@ def _resolve(name: str) -> str | None:
     return None
 
 
-def _imports(module: str, path: Path) -> Iterator[tuple[str, int]]:
-    """``(imported longvil module, line)`` for every import statement anywhere in the file."""
+def _type_checking_lines(tree: ast.Module) -> set[int]:
+    """The lines of ``if TYPE_CHECKING:`` blocks (imports there are for annotations only)."""
+    lines: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If):
+            test = node.test
+            name = test.id if isinstance(test, ast.Name) else getattr(test, "attr", None)
+            if name == "TYPE_CHECKING":
+                for stmt in node.body:
+                    lines.update(range(stmt.lineno, (stmt.end_lineno or stmt.lineno) + 1))
+    return lines
+
+
+def _imports(module: str, path: Path, type_only: bool) -> Iterator[tuple[str, int]]:
+    """``(imported longvil module, line)`` for every import statement anywhere in the file —
+    with ``type_only=False``, leaving out those under ``if TYPE_CHECKING:``."""
     is_package = path.name == "__init__.py"
     tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    skip = set() if type_only else _type_checking_lines(tree)
     for node in ast.walk(tree):
+        if isinstance(node, ast.Import | ast.ImportFrom) and node.lineno in skip:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 target = _resolve(alias.name)
@@ -72,19 +89,22 @@ def _imports(module: str, path: Path) -> Iterator[tuple[str, int]]:
                     yield target, node.lineno
 
 
-def _graph() -> dict[str, dict[str, int]]:
+def _graph(type_only: bool) -> dict[str, dict[str, int]]:
     """module → {imported module: first line}, self-imports left out."""
     graph: dict[str, dict[str, int]] = {}
     for module, path in MODULES.items():
         edges: dict[str, int] = {}
-        for target, line in _imports(module, path):
+        for target, line in _imports(module, path, type_only):
             if target != module:
                 edges.setdefault(target, line)
         graph[module] = edges
     return graph
 
 
-GRAPH = _graph()
+#: the imports that run (module level and inside functions)
+GRAPH = _graph(type_only=False)
+#: ... and those for annotations only (``if TYPE_CHECKING:``): a reader meets them too
+TYPED_GRAPH = _graph(type_only=True)
 
 
 def _cycles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
@@ -145,8 +165,9 @@ def _describe(cycle: list[str], graph: dict[str, dict[str, int]]) -> str:
 
 
 def _edges_into(prefix_from: str, prefixes_to: tuple[str, ...]) -> list[str]:
+    """Imports (annotation-only ones included) from ``prefix_from`` into ``prefixes_to``."""
     bad = []
-    for module, edges in sorted(GRAPH.items()):
+    for module, edges in sorted(TYPED_GRAPH.items()):
         if not (module == prefix_from or module.startswith(prefix_from + ".")):
             continue
         for target, line in sorted(edges.items()):
@@ -156,9 +177,11 @@ def _edges_into(prefix_from: str, prefixes_to: tuple[str, ...]) -> list[str]:
 
 
 def test_the_graph_sees_known_edges() -> None:
-    """The walker itself: module-level, function-level and relative imports are all edges."""
+    """The walker itself: module-level, function-level and relative imports are all edges;
+    annotation-only ones are edges of the typed graph only."""
     assert "longvil.program.dsl" in GRAPH["longvil.program.compile"]
     assert "longvil.bench.dataset" in GRAPH["longvil.demo"]
+    assert "longvil.api" in TYPED_GRAPH["longvil"] and "longvil.api" not in GRAPH["longvil"]
     assert len(GRAPH) > 100
 
 
@@ -172,6 +195,28 @@ def _report(component: list[str], graph: dict[str, dict[str, int]]) -> str:
 def test_no_import_cycle() -> None:
     cycles = [_report(c, GRAPH) for c in _cycles(GRAPH)]
     assert not cycles, "import cycles:\n" + "\n".join(cycles)
+
+
+#: cycles through annotation-only imports, left this round (m-ray's executor seam: executors.py
+#: names runner's and synth.generate's types, which import executors)
+KNOWN_TYPE_ONLY_CYCLES = frozenset(
+    {"longvil.bench.executors", "longvil.bench.runner", "longvil.bench.synth.generate"}
+)
+
+
+@pytest.mark.xfail(strict=False, reason="the executor seam's types: see KNOWN_TYPE_ONLY_CYCLES")
+def test_no_import_cycle_counting_type_only_imports() -> None:
+    cycles = [_report(c, TYPED_GRAPH) for c in _cycles(TYPED_GRAPH)]
+    assert not cycles, "import cycles (with TYPE_CHECKING imports):\n" + "\n".join(cycles)
+
+
+def test_only_the_known_type_only_cycles() -> None:
+    new = [
+        _report(c, TYPED_GRAPH)
+        for c in _cycles(TYPED_GRAPH)
+        if not set(c) <= KNOWN_TYPE_ONLY_CYCLES
+    ]
+    assert not new, "new import cycles (with TYPE_CHECKING imports):\n" + "\n".join(new)
 
 
 def test_a_cycle_is_found_and_printed() -> None:
@@ -208,7 +253,7 @@ def test_the_kernel_is_pure() -> None:
     kernel = (*pure, "longvil.errors")
     bad = []
     for prefix in pure:
-        for module, edges in GRAPH.items():
+        for module, edges in TYPED_GRAPH.items():
             if module == prefix or module.startswith(prefix + "."):
                 bad += [
                     f"{module} (line {line}) imports {t}"
@@ -234,11 +279,11 @@ def _oversized() -> list[str]:
 
 
 #: being split by their owners this round (k-core: cli.py, agent/pipeline.py; i-track:
-#: perception/tracking.py); the lead makes the test strict once they are
+#: perception/config/tracking.py's TrackingConfig); the lead makes the test strict once they are
 KNOWN_OVERSIZED = (
     "longvil.agent.pipeline",
     "longvil.cli",
-    "longvil.perception.tracking",
+    "longvil.perception.config.tracking",
 )
 
 
