@@ -94,7 +94,7 @@ def imitate(
     from longvil.agent.pipeline import Pipeline, read_object_list
     from longvil.agent.pipeline import imitate as run_pipeline
     from longvil.bench.run_report import write_run_report
-    from longvil.config import PipelineConfig, VLMOptions
+    from longvil.config import Ablation, PipelineConfig, ReflectionConfig, VLMOptions
     from longvil.errors import ConfigError
     from longvil.run_folder import staged_run
 
@@ -104,7 +104,9 @@ def imitate(
         objects = read_object_list(Path(task))
     if config is None:
         config = PipelineConfig(
-            backend=backend, ablation=ablation, vlm=VLMOptions(model=model, base_url=base_url)
+            backend=backend,
+            reflection=ReflectionConfig(ablation=Ablation(ablation)),
+            vlm=VLMOptions(model=model, base_url=base_url),
         )
     out = Path(out)
     sample = _task_or_none(task)

@@ -117,6 +117,17 @@ temperature = float_in(0.0, 2.0)
 delta_s = float_in(0.0, 3600.0, open_low=True)
 
 
+def price(text: str) -> tuple[float, float]:
+    """``--price IN,OUT``: USD per million input and output tokens."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(
+            f"price must look like IN,OUT (USD per million tokens), not {text[:40]!r}"
+        )
+    usd = float_in(0.0, 10_000.0)
+    return usd(parts[0]), usd(parts[1])
+
+
 def levels(text: str) -> list[int]:
     """``--levels``: a comma-separated list of the benchmark's levels 1, 2, 3."""
     parts = [t for t in text.split(",") if t.strip()]

@@ -24,7 +24,7 @@ from typing import Any
 from longvil.bench.bench_report import Method, write_benchmark_report
 from longvil.bench.dataset import BenchSample, load_benchmark
 from longvil.bench.runner import RunSummary, run_benchmark, sample_state
-from longvil.config import PipelineConfig
+from longvil.config import Ablation, PipelineConfig, ReflectionConfig
 from longvil.methods import MethodSample
 
 SAMPLE_ID = "level2_6_blockmanipulation_5"
@@ -136,12 +136,12 @@ def run_demo(
     reused = [s.key for s in runnable if sample_state(pred, s.key) != "todo"]
     if reused and notify is not None:
         notify(reuse_note(reused, pred))
-    config = PipelineConfig(backend="vision", ablation="D")
+    config = PipelineConfig(backend="vision", reflection=ReflectionConfig(ablation=Ablation.D))
     record: dict[str, Any] = {
         "method": "longvil",
         "demo": True,
         "data": str(data),
-        "pipeline": config.model_dump(mode="json"),
+        "pipeline": config.describe(),
     }
     run = run_benchmark(
         runnable, pred, MethodSample("longvil", config), jobs=jobs, progress=progress, config=record

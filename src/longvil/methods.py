@@ -12,10 +12,15 @@ import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+
+from pydantic import BaseModel, ConfigDict
 
 from longvil.config import PipelineConfig
 from longvil.errors import ConfigError
+
+if TYPE_CHECKING:
+    from longvil.agent.outputs import ImitationResult
 
 
 @dataclass
@@ -26,6 +31,9 @@ class MethodRun:
     cost_usd: float = 0.0
     action_sequences: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: LongVIL's whole result (plan, trace, usage) for the command line to print; None for a
+    #: baseline
+    result: ImitationResult | None = None
 
 
 class Method(Protocol):
@@ -47,10 +55,24 @@ def method_details(method: Method) -> dict[str, Any]:
 MethodFactory = Callable[[PipelineConfig], Method]
 
 
+class GivenKeyframes(NamedTuple):
+    """``--keyframes``: the keyframes to use, and the completed list where one was given."""
+
+    initial: list[int]
+    final: list[int] | None = None
+
+
+class LongvilOptions(BaseModel):
+    """LongVIL's own ``--method-option`` values: none (its options are the configuration's)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
 class LongvilMethod:
     """LongVIL: keyframes → GetPlan → plan reflection → code generation → code reflection."""
 
     name = "longvil"
+    options_model = LongvilOptions
 
     def __init__(self, config: PipelineConfig) -> None:
         if config.method_options:
@@ -58,23 +80,39 @@ class LongvilMethod:
                 "--method-option is for the baselines (seedo, gpt4v); longvil takes none "
                 f"(got {', '.join(sorted(config.method_options))})"
             )
+        self.options = LongvilOptions()
         self.config = config
 
     def describe(self) -> dict[str, Any]:
         return {"ablation": self.config.ablation.value, "backend": self.config.backend}
 
     def imitate(
-        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
+        self,
+        video: Path,
+        objects: Sequence[str],
+        out_dir: Path,
+        progress: bool = False,
+        *,
+        keyframes: GivenKeyframes | None = None,
     ) -> MethodRun:
         from longvil.agent.pipeline import Pipeline, imitate
 
-        res = imitate(video, objects, out_dir, pipeline=Pipeline(self.config, progress=progress))
+        given = keyframes or GivenKeyframes([], None)
+        res = imitate(
+            video,
+            objects,
+            out_dir,
+            pipeline=Pipeline(self.config, progress=progress),
+            keyframes=given.initial if keyframes is not None else None,
+            keyframes_final=given.final,
+        )
         u = res.trace.usage
         return MethodRun(
             calls=u.calls - u.cached_calls,
             cost_usd=u.cost_usd,
             action_sequences=list(res.result["action_sequences"]),
             notes=list(res.plan.code_issues),
+            result=res,
         )
 
 

@@ -1,5 +1,5 @@
-"""Plan-step helpers shared by the pipeline: frame segments for verification, the words for
-what a correction changed, and the call budget."""
+"""Plan-step helpers shared by the pipeline: frame segments for verification and the words for
+what a correction changed (the call budget: :mod:`longvil.agent.budget`)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from longvil.agent.roles import Evidence
+from longvil.agent.budget import CallBudget
 from longvil.domain import PlanStep
+
+__all__ = ["CallBudget", "SharedFrames", "segment_of", "step_changes"]
 
 
 class SharedFrames:
@@ -49,24 +51,6 @@ class SharedFrames:
         self._capacity = max(self._capacity, len(wanted) + 16)
         for i in wanted:
             self.read(i)
-
-
-class CallBudget:
-    """Counts model calls (cache hits included, so a warm re-run takes the same path)."""
-
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
-        self.used = 0
-        self.skipped: list[str] = []
-
-    def left(self) -> int:
-        return self.limit - self.used
-
-    def allows(self, n: int = 1) -> bool:
-        return self.used + n <= self.limit
-
-    def spend(self, evidence: Evidence) -> None:
-        self.used += len(evidence.calls)
 
 
 def step_changes(old: PlanStep | None, new: PlanStep | None) -> list[str]:

@@ -146,7 +146,10 @@ class _VLMRole:
             rgb = scene.frames.read(int(f))
             out.append(
                 ImagePart.from_array(
-                    rgb, self.config.max_side, f"Frame {int(f)}", self.config.jpeg_quality
+                    rgb,
+                    self.config.frames.max_side,
+                    f"Frame {int(f)}",
+                    self.config.frames.jpeg_quality,
                 )
             )
         return out
@@ -168,9 +171,9 @@ class _VLMRole:
             messages=(Message.system(prompt.system), Message("user", tuple(parts))),
             role=self.role,
             json_schema=SCHEMAS.get(self.role),
-            temperature=self.config.temperature,
-            max_tokens=self.config.max_tokens,
-            force_cache=self.config.force_cache,
+            temperature=self.config.vlm.temperature,
+            max_tokens=self.config.vlm.max_tokens,
+            force_cache=self.config.vlm.force_cache,
             tags={"steps": ",".join(str(s) for s in steps)} if steps else {},
         )
         reply = self.vlm.complete(request)
@@ -466,7 +469,7 @@ def open_vlm(
 def config_cache(config: PipelineConfig) -> Cache | None:
     """The request cache ``config`` asks for (``cache_dir``, else ``$LONGVIL_CACHE_DIR``), or
     ``None`` with ``cache=False``."""
-    return Cache(config.cache_dir) if config.cache else None
+    return Cache(config.vlm.cache_dir) if config.vlm.cache else None
 
 
 def build_vlm(backend: str, config: PipelineConfig, scripted: VLM | None = None) -> VLM:

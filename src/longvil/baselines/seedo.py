@@ -97,7 +97,7 @@ class SeeDoMethod:
             "visual_prompt": f"{self.outlines.name}: {self.outlines.description}",
             "keyframes": (
                 f"speed minima of one hand ({o.hand}), sigma {o.sigma_frames:g} frames, "
-                f"min gap {o.min_gap_frames} frames, frame 0 prepended; tracker --hands {self.config.hands}"
+                f"min gap {o.min_gap_frames} frames, frame 0 prepended; tracker --hands {self.config.keyframes.hands}"
             ),
             "object_names": o.objects,
             "sampling": {"temperature": o.temperature, "max_tokens": o.max_tokens},
@@ -274,7 +274,7 @@ def _hand_tracks(s: Session) -> Any:
     except ImportError as exc:  # pragma: no cover - part of the [video] extra
         raise ConfigError(f"SeeDo's keyframes need hand tracking ({exc})") from None
     frames = s.frames  # opens the video (and fingerprints it)
-    key = f"{s.trace.video_sha256}:{s.config.hands}:v{HANDS_VERSION}"
+    key = f"{s.trace.video_sha256}:{s.config.keyframes.hands}:v{HANDS_VERSION}"
     cache = s.cache
     if cache is not None and s.trace.video_sha256:
         hit = cache.get(HANDS_NAMESPACE, key)
@@ -283,7 +283,7 @@ def _hand_tracks(s: Session) -> Any:
                 return HandTracks.from_json(hit)
             except (KeyError, TypeError, ValueError):
                 pass
-    tracker = get_tracker(s.config.hands)
+    tracker = get_tracker(s.config.keyframes.hands)
     inner: Any = getattr(frames, "_inner", frames)
     tracks = tracker.track(inner, progress=s.progress)
     if cache is not None and s.trace.video_sha256:

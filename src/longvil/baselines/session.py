@@ -109,14 +109,14 @@ class Session:
 
     def calls_left(self) -> int | None:
         """Model calls ``--max-calls`` still allows (``None``: no limit)."""
-        if self.config.max_calls is None:
+        if self.config.budget.max_calls is None:
             return None
-        return max(0, self.config.max_calls - len(self.trace.entries))
+        return max(0, self.config.budget.max_calls - len(self.trace.entries))
 
     def image(
         self, rgb: npt.NDArray[np.uint8], max_side: int, label: str | None = None
     ) -> ImagePart:
-        return ImagePart.from_array(rgb, max_side, label, self.config.jpeg_quality)
+        return ImagePart.from_array(rgb, max_side, label, self.config.frames.jpeg_quality)
 
     def ask(
         self,
@@ -147,7 +147,7 @@ class Session:
             temperature=temperature,
             max_tokens=max_tokens,
             top_p=top_p,
-            force_cache=self.config.force_cache and not fresh,
+            force_cache=self.config.vlm.force_cache and not fresh,
             tags=tags,
         )
         vlm = self.vlm

@@ -1,6 +1,6 @@
 """``longvil bench download`` and ``longvil bench check``: their options and what they print.
 
-Kept out of :mod:`longvil.cli` (which only registers them) so the command line stays thin.
+Registered by :mod:`longvil.cli.bench`.
 """
 
 from __future__ import annotations
@@ -10,19 +10,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from longvil.cli.options import add_selection
 from longvil.errors import LongvilError
-
-
-def _types() -> tuple[Any, Any]:
-    from longvil.cli import _conditions, _levels  # the shared option parsers
-
-    return _levels, _conditions
 
 
 def add_download(bsub: Any) -> None:
     from longvil.bench.hub import DEFAULT_REPO
 
-    levels, conditions = _types()
     p = bsub.add_parser(
         "download",
         help="fetch LongVILBench from the Hugging Face Hub into the published layout",
@@ -41,15 +35,11 @@ def add_download(bsub: Any) -> None:
     p.add_argument(
         "--out", type=Path, default=Path("LongVILBench"), metavar="ROOT", help="(./LongVILBench)"
     )
-    p.add_argument(
-        "--levels", type=levels, default=[1, 2, 3], metavar="1,2,3", help="these levels only"
-    )
-    p.add_argument(
-        "--condition",
-        type=conditions,
-        default=("clean", "complex"),
-        metavar="clean|complex|all",
-        help="which videos to fetch (default all: clean and complex)",
+    add_selection(
+        p,
+        levels_default=[1, 2, 3],
+        levels_help="these levels only",
+        condition_help="which videos to fetch (default all: clean and complex)",
     )
     p.add_argument("--annotations-only", action="store_true", help="the task files only, no videos")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
