@@ -486,20 +486,23 @@ def recorded_extractor(video: Path, completion: bool, *args: Any, **kwargs: Any)
     )
 
 
+@pytest.mark.slow  # the method's own keyframes: from the session's keyframe cache
 @pytest.mark.skipif(not SAMPLE_VIDEO.is_file(), reason="../shared sample video absent")
-def test_bench_sample_function_passes_only_the_object_list(tmp_path: Path) -> None:
+def test_bench_sample_function_passes_only_the_object_list(
+    tmp_path: Path, keyframe_cache: Path
+) -> None:
     import pickle
 
-    from longvil.agent.pipeline import ImitateSample
     from longvil.bench.dataset import load_benchmark
+    from longvil.methods import MethodSample
     from tests.conftest import SAMPLE_DIR
 
     sample = next(s for s in load_benchmark(SAMPLE_DIR.parent.parent) if s.condition == "clean")
     script = tmp_path / "script.json"
     script.write_text(json.dumps({"GetPlan": [plan_json(GT)]}))
-    config = PipelineConfig(backend="scripted", ablation="A", cache=False)
+    config = PipelineConfig(backend="scripted", ablation="A", cache_dir=keyframe_cache)
     config.vlm.script = script
-    fn = pickle.loads(pickle.dumps(ImitateSample(config, recorded_extractor)))  # for bench --jobs N
+    fn = pickle.loads(pickle.dumps(MethodSample("longvil", config)))  # for bench --jobs N
     calls, cost = fn(sample, tmp_path / "out")
     assert (calls, cost) == (1, 0.0)
     result = json.loads((tmp_path / "out" / "Result.json").read_text())

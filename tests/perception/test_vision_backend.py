@@ -319,11 +319,12 @@ def test_no_ground_truth_reaches_the_pipeline(tmp_path: Path) -> None:
 
 
 def test_vision_is_the_default_and_model_options_imply_openai() -> None:
-    from longvil.cli import _backend_of, build_parser
+    from longvil.cli import build_parser
+    from longvil.cli.options import config_from_args
 
     def backend(*argv: str) -> str:
         ns = build_parser().parse_args(["imitate", "v.mp4", "--objects", "a", "--out", "o", *argv])
-        return _backend_of(ns)
+        return config_from_args(ns).backend
 
     assert backend() == "vision"
     assert backend("--preset", "gpt-4o") == "openai"
