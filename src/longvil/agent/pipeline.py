@@ -36,7 +36,13 @@ from longvil.agent.frames import (
     open_frames,
     video_fingerprint,
 )
-from longvil.agent.keyframe_stage import hand_keyframes, keyframe_source, select_keyframes
+from longvil.agent.keyframe_stage import (
+    KEYFRAME_NAMESPACE,
+    KEYFRAME_VERSION,
+    hand_keyframes,
+    keyframe_source,
+    select_keyframes,
+)
 from longvil.agent.outputs import ImitationResult, write_outputs
 from longvil.agent.pictures import KeptFrames, keyframe_sheet
 from longvil.agent.plan_reflection import reflect_plan
@@ -80,7 +86,8 @@ class Pipeline:
         self._given_vlms = dict(vlms or {})
         self._cache = cache
         self._vlms: dict[str, VLM] = {}
-        self._lock = threading.Lock()
+        self._vlm_lock = threading.Lock()
+        self._cache_lock = threading.Lock()
         self.progress = progress
 
     # -- what outlives a run ------------------------------------------------------------------
@@ -89,19 +96,18 @@ class Pipeline:
     def cache(self) -> Cache | None:
         if not self.config.vlm.cache:
             return None
-        with self._lock:
+        with self._cache_lock:
             if self._cache is None:
                 self._cache = config_cache(self.config)
             return self._cache
 
     def vlm(self, backend: str) -> VLM:
-        cache = self.cache
-        with self._lock:
+        with self._vlm_lock:
             if backend not in self._vlms:
                 given = self._given_vlms.get(backend)
                 raw = given or build_vlm(backend, self.config)
-                remote = cache if getattr(raw, "remote", False) else None
-                self._vlms[backend] = open_vlm(backend, self.config, remote, raw)
+                cache = self.cache if getattr(raw, "remote", False) else None
+                self._vlms[backend] = open_vlm(backend, self.config, cache, raw)
             return self._vlms[backend]
 
     def new_run(self, video: str | Path, objects: Sequence[str]) -> RunContext:
@@ -112,7 +118,7 @@ class Pipeline:
             config=self.config,
             registry=self.registry,
             vlm=self.vlm,
-            cache=self.cache,
+            open_cache=lambda: self.cache,
             extractor=self.extractor,
             extractor_given=self._extractor_given,
             trace=trace,
@@ -360,6 +366,8 @@ def imitate(
 
 
 __all__ = [
+    "KEYFRAME_NAMESPACE",
+    "KEYFRAME_VERSION",
     "CallBudget",
     "ImitationResult",
     "Pipeline",

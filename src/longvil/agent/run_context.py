@@ -31,7 +31,7 @@ class RunContext:
     config: PipelineConfig
     registry: Registry
     vlm: Callable[[str], VLM]
-    cache: Cache | None
+    open_cache: Callable[[], Cache | None]
     extractor: KeyframeExtractor
     extractor_given: bool
     trace: Trace
@@ -43,6 +43,11 @@ class RunContext:
     _roles: dict[tuple[str, str], Any] = field(default_factory=dict)
     _states: dict[str, RunState] = field(default_factory=dict)
     _lock: threading.RLock = field(default_factory=threading.RLock)
+
+    @property
+    def cache(self) -> Cache | None:
+        """The request cache, opened on first use (a run that caches nothing creates none)."""
+        return self.open_cache()
 
     def role(self, role: str, backend: str | None = None) -> Any:
         """The role's implementation for this run (made on first use; each backend's roles share
