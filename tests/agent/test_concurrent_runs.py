@@ -9,7 +9,13 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import pytest
+
+from longvil.agent.parse import Label
 from longvil.agent.pipeline import Pipeline
+from longvil.agent.registry import BackendContext
+from longvil.agent.roles import Evidence, TemporalItem, TemporalResult, TemporalVerdict
+from longvil.agent.tools import REGISTRY, Scene
 from longvil.config import PipelineConfig
 from longvil.vlm.base import VLMRequest
 from longvil.vlm.scripted import ScriptedVLM
@@ -60,6 +66,27 @@ def responder() -> Any:
     return answer
 
 
+class FirstSceneTemporal:
+    """TemporalVerify by a backend that remembers, in its per-run state, the first object list
+    it was shown (as a backend's cached scene analysis is remembered): a run that got another
+    run's state says so in every explanation."""
+
+    def __init__(self, ctx: BackendContext) -> None:
+        self.state = ctx.state
+
+    def verify(self, scene: Scene, items: list[TemporalItem]) -> TemporalResult:
+        first = self.state.memo("objects", lambda: ",".join(scene.objects))
+        verdicts = {it.number: TemporalVerdict(it.number, Label.YES, first) for it in items}
+        return TemporalResult(verdicts, Evidence(summary=f"first scene: {first}"))
+
+
+@pytest.fixture
+def run_memo() -> Any:
+    REGISTRY.register("run-memo", "TemporalVerify", FirstSceneTemporal)
+    yield "run-memo"
+    REGISTRY.unregister("run-memo")
+
+
 def outcome(res: Any) -> Any:
     entries = [
         (e.stage, e.role, e.backend, e.steps, e.verdict, e.changed, e.request_hash, e.error)
@@ -69,8 +96,11 @@ def outcome(res: Any) -> Any:
     return res.result, res.plan.model_dump(mode="json"), entries, budget, res.trace.status
 
 
-def test_two_runs_of_one_pipeline_in_threads_equal_the_sequential_runs(frames: Any) -> None:
-    config = PipelineConfig(backend="scripted", cache=False, concurrency=2)
+def test_two_runs_of_one_pipeline_in_threads_equal_the_sequential_runs(
+    frames: Any, run_memo: str
+) -> None:
+    roles = {"TemporalVerify": run_memo}  # a backend with per-run state
+    config = PipelineConfig(backend="scripted", roles=roles, cache=False, concurrency=2)
     runs = [(OBJECTS, RECORDED_KEYFRAMES), (list(reversed(OBJECTS)), SHORT)]
 
     def run_all(parallel: bool) -> list[Any]:
@@ -93,3 +123,5 @@ def test_two_runs_of_one_pipeline_in_threads_equal_the_sequential_runs(frames: A
     assert first[1]["action_sequences"] == [str(a) for s in GT for a in s.atomic()]
     assert any(r["status"] == "corrected" for r in second[1]["steps"])
     assert first[4] == second[4] == "ok"
+    explained = [{r["temporal"]["explanation"] for r in run[1]["steps"]} for run in sequential]
+    assert explained == [{",".join(OBJECTS)}, {",".join(reversed(OBJECTS))}]  # its own state
