@@ -117,7 +117,7 @@ def help_of(option: ConfigOption) -> str:
     return f"{text} (default {shown})"
 
 
-def _add(p: argparse.ArgumentParser, option: ConfigOption) -> None:
+def _add(p: argparse._ActionsContainer, option: ConfigOption) -> None:
     cli = option.cli
     kw: dict[str, Any] = {"dest": option.dest, "default": None, "help": help_of(option)}
     kind = _bare(option.info.annotation)
@@ -144,12 +144,27 @@ def _add(p: argparse.ArgumentParser, option: ConfigOption) -> None:
     p.add_argument(cli.flag, **kw)
 
 
+#: the help's section of each group (docs/configuration.md)
+_GROUP_TITLES: dict[str, tuple[str, str]] = {
+    "": ("method and backend", "which method, and which backend answers each role"),
+    "keyframes": ("keyframes", "where the keyframes come from"),
+    "reflection": ("reflection", "the ablation preset; who writes and checks the code"),
+    "vlm": ("model", "how the model is reached, sampled and cached"),
+    "frames": ("frames", "the pictures sent to a model"),
+    "budget": ("budget", "model calls per video, and at once"),
+}
+
+
 def add_pipeline_options(p: argparse.ArgumentParser) -> None:
     """The method and pipeline options ``imitate`` and ``bench run`` share, generated from
     :class:`~longvil.config.PipelineConfig`; then ``--keyframes`` (one video's keyframes)."""
+    groups: dict[str, argparse._ArgumentGroup] = {}
     for option in config_options():
-        _add(p, option)
-    p.add_argument(
+        group = groups.get(option.group)
+        if group is None:
+            group = groups[option.group] = p.add_argument_group(*_GROUP_TITLES[option.group])
+        _add(group, option)
+    groups["keyframes"].add_argument(
         "--keyframes",
         type=num.keyframes_arg,
         metavar="LIST|FILE",
