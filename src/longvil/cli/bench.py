@@ -10,6 +10,7 @@ from longvil import cli_types as num
 from longvil.cli.options import DATA_HELP, add_pipeline_options, add_selection, config_from_args
 from longvil.cli.parser import Parser, Subparsers
 from longvil.errors import LongvilError
+from longvil.extras import require
 
 log = logging.getLogger("longvil")
 
@@ -38,6 +39,18 @@ def add_bench(sub: Subparsers) -> None:
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument(
+        "--execute",
+        action="store_true",
+        help="then run each Result.json on the simulated arm: execution.json per sample and "
+        "the execution success (ES) in the scores; resumed, it executes finished samples "
+        "that have no execution.json",
+    )
+    r.add_argument(
+        "--execute-video",
+        action="store_true",
+        help="with --execute, also record execution.mp4 per sample (slow: rendering)",
+    )
     add_pipeline_options(r)
     r.set_defaults(handler=_run_bench)
     add_download(bsub)
@@ -49,7 +62,8 @@ def _run_bench(args: argparse.Namespace) -> int:
     from longvil.bench.hub import resolve_data
     from longvil.bench.pred_scores import score_finished
     from longvil.bench.report import counts_line, text_table
-    from longvil.bench.runner import run_benchmark
+    from longvil.bench.runner import SampleFn, run_benchmark
+    from longvil.execution_step import ExecutingSample
     from longvil.methods import MethodSample
 
     if args.keyframes:
@@ -66,15 +80,24 @@ def _run_bench(args: argparse.Namespace) -> int:
         log.warning("%d sample(s) have no video file and are not run", len(samples) - len(runnable))
     if not runnable:
         raise LongvilError(f"{args.data}: no sample has its video (nothing to run)")
-    fn = MethodSample(config.method, config)
+    if args.execute_video and not args.execute:
+        raise LongvilError("--execute-video is for --execute")
+    if args.execute:
+        from longvil.execution_step import check_executable
+
+        require("longvil bench run --execute", "longvil.sim._pybullet")
+        check_executable(runnable)
+    method_fn = MethodSample(config.method, config)
+    fn: SampleFn = ExecutingSample(method_fn, args.execute_video) if args.execute else method_fn
     record = {
         "method": config.method,
-        "method_details": fn.details,
+        "method_details": method_fn.details,
         "data": str(args.data),
         "conditions": list(args.condition),
         "levels": args.levels,
         "limit": args.limit,
         "jobs": args.jobs,
+        **({"execute": True, "execute_video": args.execute_video} if args.execute else {}),
         "pipeline": config.describe(),
     }
     summary = run_benchmark(
@@ -99,7 +122,9 @@ def _run_bench(args: argparse.Namespace) -> int:
         print(f"scores of all {len(ev.samples)} finished video(s) in {args.out}:")
     print(text_table([(ev.name, ev.summary)]), end="")
     print(counts_line(ev.counts, ev.mode))
+    executed = ", execution.json" if args.execute else ""
     print(
-        f"wrote {args.out}/<id>_<condition>/Result.json, {args.out}/run.json, {args.out}/scores.json"
+        f"wrote {args.out}/<id>_<condition>/Result.json{executed}, {args.out}/run.json, "
+        f"{args.out}/scores.json"
     )
     return 0

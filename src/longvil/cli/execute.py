@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from longvil import cli_types as num
 from longvil.cli.parser import Subparsers
 from longvil.errors import LongvilError
 from longvil.extras import require
 from longvil.outpaths import check_output_file, writing
+
+if TYPE_CHECKING:
+    from longvil.sim.execute import Execution
 
 
 def add_execute(sub: Subparsers) -> None:
@@ -50,47 +53,18 @@ def add_execute(sub: Subparsers) -> None:
     p.set_defaults(handler=run_execute)
 
 
-def _print_execution(result: object) -> None:
-    from longvil.sim.execute import Execution
-
-    assert isinstance(result, Execution)
-    n_done = sum(s.ok for s in result.steps)
-    matches = "null" if result.matches_symbolic is None else str(result.matches_symbolic).lower()
-    print(
-        f"{result.task}: ok={str(result.ok).lower()} matches_symbolic={matches} "
-        f"({n_done}/{result.planned_actions} actions, {result.sim_seconds:.1f} s simulated, "
-        f"{result.wall_seconds:.1f} s wall)"
-    )
-    for e in result.errors:
-        where = f"line {e.line}: " if e.line is not None else ""
-        print(f"  error ({e.kind}): {where}{e.message}")
-    if result.reason is not None:
-        print(f"  not compared with the strict world: {result.reason}")
-    for d in result.differences:
-        print(f"  differs from the strict world: {d}")
-
-
 def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
     size: tuple[int, int], fps: float, progress: bool = True,
-) -> object:  # fmt: skip
-    from longvil.io_utils import atomic_write_text
-    from longvil.progress import progress_bar
-    from longvil.sim.execute import execute_program, load_execution_task, read_program
+) -> Execution:  # fmt: skip
+    from longvil.execution_step import execute_file, write_execution
+    from longvil.sim.execute import load_execution_task
 
     task = load_execution_task(task_path)
-    text = read_program(program)
-    with progress_bar(desc="executing", unit="action", enabled=progress) as bar:
-
-        def on_action(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
-
-        result = execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
+    result = execute_file(task, program, video=video, size=size, fps=fps, progress=progress)
     if json_path is not None:
-        text = json.dumps(result.to_json(), indent=2, ensure_ascii=False, allow_nan=False)
         with writing(json_path):
-            atomic_write_text(json_path, text + "\n")
+            write_execution(json_path, task, result)
     return result
 
 
@@ -104,17 +78,16 @@ def run_execute(args: argparse.Namespace) -> int:
         "longvil.sim._pybullet",
         *(("imageio_ffmpeg",) if video is not None else ()),
     )
+    from longvil.execution_step import print_execution
+
     result = _execute_to(
         args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress
     )
-    _print_execution(result)
+    print_execution(result)
     if video is not None:
         print(f"wrote {video}")
     if args.json is not None:
         print(f"wrote {args.json}")
-    from longvil.sim.execute import Execution
-
-    assert isinstance(result, Execution)
     bad = [e for e in result.errors if e.kind in BAD_PROGRAM_KINDS]
     if bad:  # the program does not fit the task: bad input (the JSON above still says why)
         where = f"line {bad[0].line}: " if bad[0].line is not None else ""
@@ -138,36 +111,16 @@ def add_imitate_execute(p: argparse.ArgumentParser) -> None:
 
 def check_imitate_execute(args: argparse.Namespace) -> None:
     """Before the pipeline runs: ``--execute`` needs a sample with the objects' positions."""
-    if not getattr(args, "execute", False):
-        return
-    from longvil.errors import ConfigError
+    from longvil.execution_step import check_imitate_execute as check
 
-    if args.task is None:
-        raise ConfigError(
-            "--execute needs --task SAMPLE.json: the simulated scene is built from the sample's "
-            "positions (the pipeline itself still sees only its object_list)"
-        )
-    from longvil.sim.execute import load_execution_task
-
-    load_execution_task(args.task)  # positions for every object, a scene that can exist
-
-
-#: the run report's execution video: small, so that ``--execute`` costs seconds, not minutes
-IMITATE_VIDEO_SIZE = (320, 180)
-IMITATE_VIDEO_FPS = 15.0
+    check(getattr(args, "execute", False), args.task)
 
 
 def imitate_execute(out: Path, task: Path, progress: bool) -> None:
-    """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``).
+    """After ``imitate``: run the produced Result.json on the simulated arm (``--execute``)."""
+    from longvil.execution_step import imitate_execute as execute
 
-    Writes execution.json and execution.mp4 into the run folder, before its report is written,
-    so the report shows them.
-    """
-    result = _execute_to(
-        task, out / "Result.json", out / "execution.mp4", out / "execution.json",
-        IMITATE_VIDEO_SIZE, IMITATE_VIDEO_FPS, progress,
-    )  # fmt: skip
-    _print_execution(result)
+    execute(out, task, progress)
 
 
 def print_execution_files(out: Path) -> None:
