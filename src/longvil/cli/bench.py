@@ -7,6 +7,11 @@ import logging
 from pathlib import Path
 
 from longvil import cli_types as num
+from longvil.bench.executor_options import (
+    add_executor_options,
+    config_cache_dir,
+    executor_from_args,
+)
 from longvil.cli.options import DATA_HELP, add_pipeline_options, add_selection, config_from_args
 from longvil.cli.parser import Parser, Subparsers
 from longvil.errors import LongvilError
@@ -39,6 +44,7 @@ def add_bench(sub: Subparsers) -> None:
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_options(r)
     r.add_argument(
         "--execute",
         action="store_true",
@@ -89,6 +95,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         check_executable(runnable)
     method_fn = MethodSample(config.method, config)
     fn: SampleFn = ExecutingSample(method_fn, args.execute_video) if args.execute else method_fn
+    executor = executor_from_args(args, config_cache_dir(config))
     record = {
         "method": config.method,
         "method_details": method_fn.details,
@@ -97,6 +104,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         "levels": args.levels,
         "limit": args.limit,
         "jobs": args.jobs,
+        "executor": args.executor,
         **({"execute": True, "execute_video": args.execute_video} if args.execute else {}),
         "pipeline": config.describe(),
     }
@@ -108,6 +116,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed,
         progress=not args.no_progress,
         config=record,
+        executor=executor,
     )
     print(
         f"{summary.total} video(s): {summary.done} run, {summary.skipped} already finished, "
@@ -117,6 +126,8 @@ def _run_bench(args: argparse.Namespace) -> int:
     for o in summary.outcomes:
         if not o.ok:
             print(f"  failed: {o.key}: {o.error}")
+    if summary.lost:
+        print(f"  {summary.lost} video(s) lost with their Ray workers: the same command runs them")
     ev = score_finished(args.data, args.out, config.method)  # every finished sample in PRED
     if len(ev.samples) > summary.total:
         print(f"scores of all {len(ev.samples)} finished video(s) in {args.out}:")
@@ -127,4 +138,4 @@ def _run_bench(args: argparse.Namespace) -> int:
         f"wrote {args.out}/<id>_<condition>/Result.json{executed}, {args.out}/run.json, "
         f"{args.out}/scores.json"
     )
-    return 0
+    return 1 if summary.lost else 0

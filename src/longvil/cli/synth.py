@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from longvil import cli_types as num
+from longvil.bench.executor_options import add_executor_options, executor_from_args
 from longvil.cli.options import add_selection
 from longvil.cli.parser import Subparsers
 from longvil.outpaths import check_output_dir
@@ -48,6 +49,7 @@ def add_synth(sub: Subparsers) -> None:
     )
     p.add_argument("--fps", type=num.fps, default=30.0, metavar="F", help="frame rate (30)")
     p.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="render processes (1)")
+    add_executor_options(p)
     p.add_argument(
         "--photometric",
         action="store_true",
@@ -75,7 +77,7 @@ def _run_synth(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         photometric=args.photometric,
     )
-    result = generate(options)
+    result = generate(options, executor_from_args(args))
     print(f"Synthetic LongVILBench: {len(result.tasks)} tasks (seed {args.seed}) in {args.out}")
     print(distribution_table(result.tasks), end="")
     if result.videos:
