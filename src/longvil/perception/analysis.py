@@ -245,7 +245,8 @@ def analyse(
     """Track ``objects`` through the video and judge every manipulation (``config``: the
     thresholds; the defaults where ``None``)."""
     t0 = time.perf_counter()
-    scene = (config if config is not None else VisionConfig()).scene
+    vision = config if config is not None else VisionConfig()
+    scene = vision.scene
     fps = float(frames.fps)
     count = int(frames.frame_count)
     if count <= 0 or not fps > 0:
@@ -264,7 +265,7 @@ def analyse(
         _kept(_frames_of(video, frames, stride, scene.analysis.max_side_px), store)
     )
     it = _with_progress(frames_in, count, show)
-    tr = track(it, list(objects), fps, count, stride, scale, scene)
+    tr = track(it, list(objects), fps, count, stride, scale, vision.tracking, scene)
     notes = list(tr.notes)
     planned = plan_events(tr, manipulation_events(tr, scene.events), notes, scene)
     return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes, store.frames)
