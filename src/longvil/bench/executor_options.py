@@ -81,8 +81,8 @@ def executor_from_args(args: argparse.Namespace, cache_dir: Path | None = None) 
 
 def config_cache_dir(config: PipelineConfig) -> Path | None:
     """The driver's request cache folder that ``config`` uses (``None``: caching is off)."""
-    if not config.cache:
+    if not config.vlm.cache:
         return None
     from longvil.vlm.cache import default_cache_dir
 
-    return Path(config.cache_dir).expanduser() if config.cache_dir else default_cache_dir()
+    return Path(config.vlm.cache_dir).expanduser() if config.vlm.cache_dir else default_cache_dir()
