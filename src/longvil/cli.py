@@ -914,9 +914,9 @@ def _add_keyframes(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument(
         "--hands",
-        choices=("auto", "mediapipe", "skin"),
         default="auto",
-        help="hand tracker (default auto)",
+        metavar="TRACKER",
+        help="hand tracker: auto (default), mediapipe, skin or a plug-in's (docs/extending.md)",
     )
     delta = p.add_mutually_exclusive_group()
     delta.add_argument(

@@ -8,7 +8,6 @@ nothing until asked for).  An unknown name is a :class:`ConfigError` listing the
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import Any, Protocol
 
 from longvil.config import PipelineConfig
 from longvil.errors import ConfigError
+from longvil.registry import Registry, callable_entry
 
 
 @dataclass
@@ -78,32 +78,36 @@ class LongvilMethod:
         )
 
 
-_REGISTRY: dict[str, str | MethodFactory] = {
-    "longvil": LongvilMethod,
-    # baselines, imported on first use (docs/baselines.md)
-    "seedo": "longvil.baselines.seedo:SeeDoMethod",
-    "gpt4v": "longvil.baselines.gpt4v:GPT4VMethod",
-}
+#: the methods by name (``--method``); packages add theirs through the ``longvil.methods``
+#: entry-point group — the target is a factory ``(PipelineConfig) -> Method`` (docs/extending.md)
+METHODS: Registry[MethodFactory] = Registry(
+    "method", "longvil.methods", check=callable_entry("method")
+)
+METHODS.register("longvil", LongvilMethod)
+# baselines, imported on first use (docs/baselines.md)
+METHODS.register("seedo", "longvil.baselines.seedo:SeeDoMethod")
+METHODS.register("gpt4v", "longvil.baselines.gpt4v:GPT4VMethod")
 
 
 def register_method(name: str, factory: str | MethodFactory) -> None:
     """Register a method factory (or a ``"module:attribute"`` path to one)."""
-    _REGISTRY[name] = factory
+    METHODS.register(name, factory)
 
 
 def method_names() -> list[str]:
-    return sorted(_REGISTRY)
+    return METHODS.names()
 
 
 def get_method(name: str, config: PipelineConfig) -> Method:
-    entry = _REGISTRY.get(name)
-    if entry is None:
-        raise ConfigError(f"unknown method {name!r} (valid: {', '.join(method_names())})")
-    if isinstance(entry, str):
-        module, _, attr = entry.partition(":")
-        entry = getattr(importlib.import_module(module), attr)
-        _REGISTRY[name] = entry
-    return entry(config)
+    method = METHODS.get(name)(config)
+    if not isinstance(getattr(method, "name", None), str) or not callable(
+        getattr(method, "imitate", None)
+    ):
+        raise ConfigError(
+            f"method {name!r}: its factory made a {type(method).__name__}, which has no "
+            "name and imitate(video, objects, out_dir, progress)"
+        )
+    return method
 
 
 class MethodSample:

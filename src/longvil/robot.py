@@ -33,12 +33,12 @@ picked up again — or ignore it.
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal, NamedTuple, Protocol, TypeVar, runtime_checkable
 
 from longvil.domain import Op, Relation
+from longvil.signatures import protocol_problems
 from longvil.world.strict import Support, WorldState
 
 if TYPE_CHECKING:
@@ -289,69 +289,11 @@ ROBOT_METHODS = (
     "notes",
 )
 
-_POSITIONAL = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
-
-
-def _accepts(impl: inspect.Signature, proto: inspect.Signature) -> str | None:
-    """Why ``impl`` cannot be called the ways ``proto`` allows (``None``: it can)."""
-    params = list(impl.parameters.values())
-    var_pos = any(p.kind is inspect.Parameter.VAR_POSITIONAL for p in params)
-    var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params)
-    positional = [p for p in params if p.kind in _POSITIONAL]
-    wanted = [p for p in proto.parameters.values() if p.name != "self"]
-    for i, want in enumerate(wanted):
-        have = impl.parameters.get(want.name)
-        if want.kind in _POSITIONAL:
-            if i < len(positional):
-                have = positional[i]
-                if have.name != want.name and not var_kw:
-                    return f"parameter {i + 1} is {have.name!r}, not {want.name!r}"
-            elif not var_pos:
-                return f"takes no parameter {want.name!r} by position"
-        elif have is None or have.kind not in (*_POSITIONAL, inspect.Parameter.KEYWORD_ONLY):
-            if not var_kw:
-                return f"takes no keyword {want.name!r}"
-            continue
-        if (
-            have is not None
-            and want.default is not inspect.Parameter.empty
-            and have.default is inspect.Parameter.empty
-            and have.kind not in (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
-        ):
-            return f"{want.name!r} needs a default"
-    names = {p.name for p in wanted}
-    extra = [
-        p.name
-        for p in params
-        if p.name not in names
-        and p.default is inspect.Parameter.empty
-        and p.kind not in (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
-    ]
-    if extra:
-        return f"needs {', '.join(map(repr, extra))}, which the executor does not pass"
-    return None
-
-
 def robot_problems(robot: object) -> list[str]:
     """What keeps ``robot`` (an instance, or a class) from being a :class:`Robot`: missing
     methods, or methods that cannot be called the way the executor calls them (by their
     signatures; empty: none)."""
-    problems = []
-    for name in ROBOT_METHODS:
-        method = getattr(robot, name, None)
-        if method is None or not callable(method):
-            problems.append(f"no method {name}()")
-            continue
-        try:
-            impl = inspect.signature(method)
-        except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
-            continue
-        if isinstance(robot, type) and inspect.isfunction(method):
-            impl = impl.replace(parameters=list(impl.parameters.values())[1:])  # self
-        why = _accepts(impl, inspect.signature(getattr(Robot, name)))
-        if why is not None:
-            problems.append(f"{name}(): {why}")
-    return problems
+    return protocol_problems(robot, Robot, ROBOT_METHODS, types_too=False)
 
 
 def is_robot(robot: object) -> bool:

@@ -21,7 +21,6 @@ here (tracked masks and IDs in place of SAM2's).
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -31,6 +30,7 @@ import numpy.typing as npt
 
 from longvil.agent.frames import FrameSource
 from longvil.errors import ConfigError
+from longvil.registry import Registry, callable_entry
 
 
 @dataclass(frozen=True)
@@ -235,36 +235,29 @@ def draw_outlines(
 
 
 OutlineFactory = Callable[[], ObjectOutlines]
-_PROVIDERS: dict[str, str | OutlineFactory] = {
-    "colour": ColourOutlines,
-    "color": ColourOutlines,
-    "none": NoOutlines,
-}
+
+#: the outline providers by name (SeeDo's ``--method-option outlines=NAME``); packages add theirs
+#: through the ``longvil.outline_providers`` entry-point group — the target is a factory
+#: ``() -> ObjectOutlines`` (docs/extending.md)
+OUTLINE_PROVIDERS: Registry[OutlineFactory] = Registry(
+    "outline provider", "longvil.outline_providers", check=callable_entry("outline provider")
+)
+OUTLINE_PROVIDERS.register("colour", ColourOutlines)
+OUTLINE_PROVIDERS.register("color", ColourOutlines)
+OUTLINE_PROVIDERS.register("none", NoOutlines)
 
 
 def register_outline_provider(name: str, factory: str | OutlineFactory) -> None:
     """Add a provider: a factory, or a ``"module:attribute"`` path imported on first use."""
-    _PROVIDERS[name] = factory
+    OUTLINE_PROVIDERS.register(name, factory)
 
 
 def outline_providers() -> list[str]:
-    return sorted(_PROVIDERS)
+    return OUTLINE_PROVIDERS.names()
 
 
 def get_outlines(name: str) -> ObjectOutlines:
-    entry = _PROVIDERS.get(name)
-    if entry is None:
-        raise ConfigError(
-            f"unknown outline provider {name!r} (valid: {', '.join(outline_providers())})"
-        )
-    if isinstance(entry, str):
-        module, _, attr = entry.partition(":")
-        try:
-            entry = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise ConfigError(f"outline provider {name!r} is not available ({exc})") from None
-        _PROVIDERS[name] = entry
-    provider: Any = entry()
+    provider: Any = OUTLINE_PROVIDERS.get(name)()
     if not isinstance(provider, ObjectOutlines):
         raise ConfigError(f"outline provider {name!r} does not implement ObjectOutlines")
     return provider

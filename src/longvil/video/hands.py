@@ -17,8 +17,10 @@ frame (also when a tracker works on a downscaled copy), ``NaN`` where the hand w
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -26,14 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from longvil.errors import ConfigError
+from longvil.registry import Registry
+from longvil.signatures import protocol_problems
 
 if TYPE_CHECKING:
     from longvil.video.io import VideoReader
 
 log = logging.getLogger(__name__)
-
-TRACKERS = ("auto", "mediapipe", "skin")
-
 
 @dataclass
 class HandTrack:
@@ -220,44 +221,88 @@ class AutoTracker:
         return first
 
 
-_MEDIAPIPE_OPTIONS = {
-    "max_side",
-    "model_complexity",
-    "min_detection_confidence",
-    "min_tracking_confidence",
-    "max_num_hands",
-    "detect_every",
-}
-_SKIN_OPTIONS = {"max_side", "work_side", "min_area_fraction", "static_fraction"}
+TrackerFactory = Callable[..., HandTracker]
+
+
+def tracker_options(factory: Callable[..., object]) -> frozenset[str] | None:
+    """The options (keyword arguments) a tracker factory takes; ``None``: any (``**options``)."""
+    declared = getattr(factory, "accepted_options", None)
+    if callable(declared):
+        return frozenset(declared())
+    params = inspect.signature(factory).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        return None
+    keyword = (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    return frozenset(p.name for p in params if p.kind in keyword and p.name != "self")
+
+
+class _AutoFactory:
+    """``auto``: each option goes to the tracker(s) that take it (``max_side`` to both)."""
+
+    def accepted_options(self) -> frozenset[str]:
+        return _options_of("mediapipe") | _options_of("skin")
+
+    def __call__(self, **options: Any) -> HandTracker:
+        def only(name: str) -> dict[str, Any]:
+            return {k: v for k, v in options.items() if k in _options_of(name)}
+
+        return AutoTracker(
+            HAND_TRACKERS.get("mediapipe")(**only("mediapipe")),
+            HAND_TRACKERS.get("skin")(**only("skin")),
+        )
+
+
+def _check_factory(name: str, entry: object) -> TrackerFactory:
+    if not callable(entry):
+        raise ConfigError(
+            f"hand tracker {name!r} is not callable (a {type(entry).__name__}); register a "
+            "factory (options) -> HandTracker"
+        )
+    return entry  # type: ignore[return-value]
+
+
+#: the hand trackers by name (``--hands``); packages add theirs through the
+#: ``longvil.hand_trackers`` entry-point group — the target is a factory ``(**options) ->
+#: HandTracker`` (docs/extending.md)
+HAND_TRACKERS: Registry[TrackerFactory] = Registry(
+    "hand tracker", "longvil.hand_trackers", check=_check_factory
+)
+HAND_TRACKERS.register("auto", _AutoFactory())
+HAND_TRACKERS.register("mediapipe", "longvil.video.mediapipe_tracker:MediaPipeTracker")
+HAND_TRACKERS.register("skin", "longvil.video.skin_tracker:SkinTracker")
+
+
+def _options_of(name: str) -> frozenset[str]:
+    return tracker_options(HAND_TRACKERS.get(name)) or frozenset()
+
+
+def tracker_names() -> list[str]:
+    """Every hand tracker's name, plug-ins included."""
+    return HAND_TRACKERS.names()
 
 
 def get_tracker(name: str = "auto", **options: Any) -> HandTracker:
-    """The tracker called ``name`` (``auto``, ``mediapipe`` or ``skin``) built with ``options``.
+    """The tracker called ``name`` (``auto``, ``mediapipe``, ``skin`` or a plug-in's) built with
+    ``options``.
 
     Options a tracker does not take are a :class:`ConfigError`; for ``auto`` each option goes to
     the tracker(s) that take it (``max_side`` to both).  ``None`` values mean "default".
     """
-    if name not in TRACKERS:
-        raise ConfigError(f"unknown hand tracker {name!r}; valid trackers: {', '.join(TRACKERS)}")
+    factory = HAND_TRACKERS.get(name)
     opts = {k: v for k, v in options.items() if v is not None}
-    valid = {"mediapipe": _MEDIAPIPE_OPTIONS, "skin": _SKIN_OPTIONS}.get(
-        name, _MEDIAPIPE_OPTIONS | _SKIN_OPTIONS
-    )
-    unknown = sorted(set(opts) - valid)
+    valid = tracker_options(factory)
+    unknown = sorted(set(opts) - valid) if valid is not None else []
     if unknown:
         raise ConfigError(
-            f"hand tracker {name!r} takes no option {', '.join(unknown)}; it takes {', '.join(sorted(valid))}"
+            f"hand tracker {name!r} takes no option {', '.join(unknown)}; it takes "
+            f"{', '.join(sorted(valid or ())) or 'none'}"
         )
-    from longvil.video.mediapipe_tracker import MediaPipeTracker
-    from longvil.video.skin_tracker import SkinTracker
-
-    mp_opts = {k: v for k, v in opts.items() if k in _MEDIAPIPE_OPTIONS}
-    skin_opts = {k: v for k, v in opts.items() if k in _SKIN_OPTIONS}
-    if name == "mediapipe":
-        return MediaPipeTracker(**mp_opts)
-    if name == "skin":
-        return SkinTracker(**skin_opts)
-    return AutoTracker(MediaPipeTracker(**mp_opts), SkinTracker(**skin_opts))
+    tracker = factory(**opts)
+    problems = protocol_problems(tracker, HandTracker, ("track",), types_too=False)
+    if problems or not isinstance(getattr(tracker, "name", None), str):
+        why = "; ".join(problems) or "no name"
+        raise ConfigError(f"hand tracker {name!r} made no HandTracker ({why})")
+    return tracker
 
 
 def _floats_json(a: NDArray[Any] | None, digits: int) -> list[float | None] | None:
