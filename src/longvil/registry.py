@@ -212,8 +212,7 @@ class Registry(Generic[T]):
             ) from exc
         except Exception as exc:  # a plug-in module that fails on import: name it, keep going
             raise ConfigError(
-                f"{self.kind} {name!r}{source} failed to load ({ref}: "
-                f"{type(exc).__name__}: {exc})"
+                f"{self.kind} {name!r}{source} failed to load ({ref}: {type(exc).__name__}: {exc})"
             ) from exc
 
 

@@ -289,6 +289,7 @@ ROBOT_METHODS = (
     "notes",
 )
 
+
 def robot_problems(robot: object) -> list[str]:
     """What keeps ``robot`` (an instance, or a class) from being a :class:`Robot`: missing
     methods, or methods that cannot be called the way the executor calls them (by their

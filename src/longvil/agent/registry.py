@@ -1,13 +1,28 @@
 """Role implementations by backend name, with plug-in discovery.
 
 ``REGISTRY.register_backend(name, {role: factory})``; a factory gets a :class:`BackendContext`.
-Names in :data:`PLUGIN_MODULES` are imported on first use (``vision`` →
-``longvil.perception.backend``), and packages may register through the ``longvil.backends``
-entry-point group (the entry point is called with the registry).
+The backends are a :class:`longvil.registry.Registry` of role tables (role → factory) whose
+entries come from
+
+* code: ``register`` / ``register_backend`` (the built-ins: ``compiler``, ``static`` and the
+  seven VLM roles of every VLM provider, :mod:`longvil.agent.tools`);
+* :data:`PLUGIN_MODULES`: names whose module is imported on first use and registers them
+  (``vision`` → ``longvil.perception.backend``);
+* the ``longvil.backends`` entry-point group: the target is either a role table (a mapping role
+  → factory, registered under the entry point's name) or a hook called with this registry that
+  registers the backend itself (the older form, still honoured);
+* the VLM providers (:mod:`longvil.vlm.providers`): a provider's name that is no backend yet
+  becomes one — the seven VLM roles over the provider's model.
+
+Every role a factory makes is checked against the role's protocol in :mod:`longvil.agent.roles`
+by its method *signatures* — parameter names, their number, and the item types where they are
+annotated (:func:`role_problems`) — so a SpatialVerify registered as TemporalVerify is refused,
+although both have a ``verify`` method.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import logging
 import threading
@@ -19,6 +34,8 @@ from longvil.agent.roles import ROLE_PROTOCOLS
 from longvil.agent.run_state import RunState
 from longvil.config import ALL_ROLES, PipelineConfig
 from longvil.errors import ConfigError
+from longvil.registry import Registry as _Registry
+from longvil.signatures import protocol_problems
 from longvil.vlm.base import VLM
 
 log = logging.getLogger(__name__)
@@ -42,35 +59,111 @@ class BackendContext:
 
 
 RoleFactory = Callable[[BackendContext], Any]
+#: a backend: the factories of the roles it answers
+RoleTable = dict[str, RoleFactory]
 
 #: Backends that live in modules imported on first use (the module registers them).
 PLUGIN_MODULES: dict[str, str] = {"vision": "longvil.perception.backend"}
 ENTRY_POINT_GROUP = "longvil.backends"
 
 
+@functools.lru_cache(maxsize=256)
+def _type_problems(cls: type, role: str) -> tuple[str, ...]:
+    return tuple(protocol_problems(cls, ROLE_PROTOCOLS[role]))
+
+
+def role_problems(impl: object, role: str) -> list[str]:
+    """What keeps ``impl`` from implementing ``role``: missing methods, or methods whose
+    signatures (parameter names and count, annotated item and result types) differ from the
+    role's protocol (empty: none)."""
+    if role not in ROLE_PROTOCOLS:
+        raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
+    cls = type(impl)
+    if all(hasattr(cls, m) for m in _protocol_methods(role)):
+        try:
+            return list(_type_problems(cls, role))
+        except TypeError:  # an unhashable class: judge the instance
+            pass
+    return protocol_problems(impl, ROLE_PROTOCOLS[role])
+
+
+def _protocol_methods(role: str) -> tuple[str, ...]:
+    from longvil.signatures import protocol_methods
+
+    return protocol_methods(ROLE_PROTOCOLS[role])
+
+
+def _role_table(name: str, table: Mapping[Any, Any]) -> RoleTable:
+    out: RoleTable = {}
+    for role, factory in table.items():
+        if role not in ALL_ROLES:
+            raise ConfigError(
+                f"backend {name!r}: unknown role {role!r} (roles: {', '.join(ALL_ROLES)})"
+            )
+        if not callable(factory):
+            raise ConfigError(f"backend {name!r}: its {role} factory is not callable")
+        out[str(role)] = factory
+    return out
+
+
 class Registry:
     """Role implementations by (backend, role)."""
 
     def __init__(self) -> None:
-        self._factories: dict[str, dict[str, RoleFactory]] = {}
-        self._lock = threading.Lock()
-        self._loaded: set[str] = set()
+        self._lock = threading.RLock()
+        self._tried: set[str] = set()
         self._import_errors: dict[str, ImportError] = {}
+        self._plugin_errors: dict[str, ConfigError] = {}
+        #: the backends' role tables, by backend name
+        self.tables: _Registry[RoleTable] = _Registry(
+            "backend", ENTRY_POINT_GROUP, check=self._check_entry
+        )
+
+    # -- registering --------------------------------------------------------------------------
 
     def register(self, backend: str, role: str, factory: RoleFactory) -> None:
         if role not in ALL_ROLES:
             raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
         with self._lock:
-            self._factories.setdefault(backend, {})[role] = factory
+            table = dict(self.tables.loaded(backend) or {})
+            table[role] = factory
+            self.tables.register(backend, table)
 
     def register_backend(self, backend: str, factories: Mapping[str, RoleFactory]) -> None:
         for role, factory in factories.items():
             self.register(backend, role, factory)
 
+    def unregister(self, backend: str) -> None:
+        """Forget a backend (and that its plug-in module was tried)."""
+        with self._lock:
+            self.tables.unregister(backend)
+            self._tried.discard(backend)
+            self._plugin_errors.pop(backend, None)
+
+    def _check_entry(self, name: str, loaded: object) -> RoleTable:
+        """An entry point's target: a role table, or a hook that registers the backend."""
+        if isinstance(loaded, Mapping):
+            return _role_table(name, loaded)
+        if callable(loaded):
+            loaded(self)
+            table = self.tables.loaded(name)
+            if table is None:
+                raise ConfigError(
+                    f"backend {name!r}: its entry point ran but registered no backend {name!r}"
+                )
+            return table
+        raise ConfigError(
+            f"backend {name!r}: an entry point names a role table (role → factory) or a hook "
+            f"(registry) -> None, not a {type(loaded).__name__}"
+        )
+
+    # -- looking up ---------------------------------------------------------------------------
+
     def _load(self, backend: str) -> None:
-        if backend in self._factories or backend in self._loaded:
-            return
-        self._loaded.add(backend)
+        with self._lock:
+            if backend in self._tried or self.tables.loaded(backend) is not None:
+                return
+            self._tried.add(backend)
         module = PLUGIN_MODULES.get(backend)
         if module is not None:
             try:
@@ -78,49 +171,58 @@ class Registry:
             except ImportError as exc:
                 log.debug("backend %s: cannot import %s: %s", backend, module, exc)
                 self._import_errors[backend] = exc
-        if backend in self._factories:
+            if self.tables.loaded(backend) is not None:
+                return
+        if backend in self.tables:  # an entry point (or a lazy reference)
+            try:
+                self.tables.get(backend)
+            except ConfigError as exc:  # a broken plug-in must not break other backends
+                log.warning("%s", exc)
+                self._plugin_errors[backend] = exc
             return
-        try:
-            from importlib.metadata import entry_points
+        from longvil.vlm.providers import VLM_PROVIDERS
 
-            for ep in entry_points(group=ENTRY_POINT_GROUP):
-                if ep.name == backend:
-                    hook = ep.load()
-                    if callable(hook):
-                        hook(self)
-        except Exception as exc:  # a broken plug-in must not break other backends
-            log.warning("backend %s: entry point failed: %s", backend, exc)
+        if backend in VLM_PROVIDERS:  # a VLM provider: the seven VLM roles over its model
+            from longvil.agent.vlm_roles import register_vlm_backend
 
-    def unregister(self, backend: str) -> None:
-        """Forget a backend (and that its plug-in module was tried)."""
-        with self._lock:
-            self._factories.pop(backend, None)
-            self._loaded.discard(backend)
+            register_vlm_backend(backend, self)
+
+    def _known(self, backend: str) -> bool:
+        self._load(backend)
+        return self.tables.loaded(backend) is not None
+
+    def _table(self, backend: str) -> RoleTable:
+        if not self._known(backend):
+            return {}
+        return self.tables.loaded(backend) or {}
 
     def backends(self) -> list[str]:
+        """The backends registered so far (plug-ins not yet asked for are not listed)."""
         with self._lock:
-            return sorted(self._factories)
+            return sorted(n for n in self.tables.names() if self.tables.loaded(n) is not None)
 
     def providers(self, role: str) -> list[str]:
-        """The backends that can answer ``role`` (built-in plug-ins included)."""
-        for name in PLUGIN_MODULES:
+        """The backends that can answer ``role`` (built-in plug-ins, entry points and VLM
+        providers included)."""
+        from longvil.vlm.providers import VLM_PROVIDERS
+
+        for name in [*PLUGIN_MODULES, *self.tables.names(), *VLM_PROVIDERS.names()]:
             self._load(name)
-        with self._lock:
-            return sorted(b for b, f in self._factories.items() if role in f)
+        return sorted(b for b in self.tables.names() if role in self._table(b))
 
     def roles_of(self, backend: str) -> list[str]:
-        self._load(backend)
-        return [r for r in ALL_ROLES if r in self._factories.get(backend, {})]
+        table = self._table(backend)
+        return [r for r in ALL_ROLES if r in table]
 
     def has(self, backend: str, role: str | None = None) -> bool:
-        self._load(backend)
-        if backend not in self._factories:
+        if not self._known(backend):
             return False
-        return role is None or role in self._factories[backend]
+        return role is None or role in self._table(backend)
 
     def create(self, backend: str, role: str, ctx: BackendContext) -> Any:
-        self._load(backend)
-        if backend not in self._factories:
+        if not self._known(backend):
+            if backend in self._plugin_errors:  # a plug-in that failed to load: say why
+                raise self._plugin_errors[backend]
             if backend in self._import_errors:  # a built-in backend whose extra is missing
                 from longvil.extras import missing_extra
 
@@ -129,17 +231,18 @@ class Registry:
                     raise err
             valid = ", ".join(self.providers(role))
             raise ConfigError(f"unknown backend {backend!r} (valid for {role}: {valid})")
-        factory = self._factories[backend].get(role)
+        factory = self._table(backend).get(role)
         if factory is None:
             offers = ", ".join(self.roles_of(backend))
             raise ConfigError(
                 f"backend {backend!r} does not provide {role} (it provides: {offers})"
             )
         impl = factory(ctx)
-        proto = ROLE_PROTOCOLS[role]
-        if not isinstance(impl, proto):
+        problems = role_problems(impl, role)
+        if problems:
             raise ConfigError(
-                f"backend {backend!r}: its {role} does not implement the {role} interface"
+                f"backend {backend!r}: its {role} does not implement the {role} interface "
+                f"({'; '.join(problems)})"
             )
         return impl
 

@@ -34,9 +34,7 @@ from longvil.methods import MethodRun
 from longvil.program.compile import compile_steps
 from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
 from longvil.vlm.cache import Cache
-
-#: the backends that are a vision-language model (the baselines need one)
-MODEL_BACKENDS = ("openai", "replay", "scripted")
+from longvil.vlm.providers import VLM_PROVIDERS
 
 
 class Session:
@@ -57,10 +55,10 @@ class Session:
     ) -> None:
         if config.roles:
             raise ConfigError(f"--role is for LongVIL's tool roles; {method} takes none")
-        if vlm is None and config.backend not in MODEL_BACKENDS:
+        if vlm is None and config.backend not in VLM_PROVIDERS:
             raise ConfigError(
                 f"{method} asks a vision-language model: --backend must be one of "
-                f"{', '.join(MODEL_BACKENDS)}, not {config.backend!r}"
+                f"{', '.join(VLM_PROVIDERS.names())}, not {config.backend!r}"
             )
         self.method = method
         self.config = config

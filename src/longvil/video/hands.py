@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+
 @dataclass
 class HandTrack:
     """One hand over a video: ``positions`` ``(N, 2)`` pixel ``x, y``, ``NaN`` where undetected."""
