@@ -1040,6 +1040,12 @@ def _add_execute(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--video", type=Path, metavar="OUT.mp4", help="write a video of the run")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON")
+    p.add_argument(
+        "--robot",
+        default="panda-sim",
+        metavar="NAME",
+        help="the robot: panda-sim (default, the simulated Panda) or a plug-in's (docs/extending.md)",
+    )
     p.add_argument("--no-render", action="store_true", help="render nothing (no video)")
     p.add_argument(
         "--size",
@@ -1075,7 +1081,7 @@ def _print_execution(result: object) -> None:
 
 def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
-    size: tuple[int, int], fps: float, progress: bool = True,
+    size: tuple[int, int], fps: float, progress: bool = True, robot: str = "panda-sim",
 ) -> object:  # fmt: skip
     from longvil.io_utils import atomic_write_text
     from longvil.progress import progress_bar
@@ -1089,7 +1095,9 @@ def _execute_to(
             bar.total = total
             bar.update(done - bar.n)
 
-        result = execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
+        result = execute_program(
+            task, text, video=video, size=size, fps=fps, on_action=on_action, robot=robot
+        )
     if json_path is not None:
         text = json.dumps(result.to_json(), indent=2, ensure_ascii=False, allow_nan=False)
         with writing(json_path):
@@ -1108,8 +1116,9 @@ def _run_execute(args: argparse.Namespace) -> int:
         *(("imageio_ffmpeg",) if video is not None else ()),
     )
     result = _execute_to(
-        args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress
-    )
+        args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress,
+        args.robot,
+    )  # fmt: skip
     _print_execution(result)
     if video is not None:
         print(f"wrote {video}")

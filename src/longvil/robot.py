@@ -33,15 +33,19 @@ picked up again — or ignore it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal, NamedTuple, Protocol, TypeVar, runtime_checkable
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple, Protocol, TypeVar, runtime_checkable
 
 from longvil.domain import Op, Relation
+from longvil.errors import ConfigError
+from longvil.registry import Registry, callable_entry
 from longvil.signatures import protocol_problems
 from longvil.world.strict import Support, WorldState
 
 if TYPE_CHECKING:
+    from longvil.bench.dataset import TaskSample
     from longvil.program.compile import LocatedAction
 
 FailureKind = Literal[
@@ -300,3 +304,36 @@ def robot_problems(robot: object) -> list[str]:
 def is_robot(robot: object) -> bool:
     """Does ``robot`` implement :class:`Robot`, signatures included?"""
     return not robot_problems(robot)
+
+
+# --------------------------------------------------------------------------------------------
+# Robots by name (``longvil execute --robot NAME``)
+
+#: opens a robot at a task's scene: ``with factory(task) as robot: ...`` (closed after the run)
+RobotFactory = Callable[["TaskSample"], AbstractContextManager[Robot[Any]]]
+
+#: the robot a program runs on unless told otherwise
+DEFAULT_ROBOT = "panda-sim"
+
+#: the robots by name; packages add theirs through the ``longvil.robots`` entry-point group —
+#: the target is a :data:`RobotFactory`, e.g. a ``@contextmanager`` function of the task
+#: (docs/extending.md)
+ROBOTS: Registry[RobotFactory] = Registry("robot", "longvil.robots", check=callable_entry("robot"))
+ROBOTS.register(DEFAULT_ROBOT, "longvil.sim.execute:open_panda")
+
+
+@contextmanager
+def open_robot(name: str, task: TaskSample) -> Iterator[Robot[Any]]:
+    """The robot registered as ``name``, standing at ``task``'s scene, checked against
+    :class:`Robot` by its signatures; closed (its context left) when the block ends."""
+    opened = ROBOTS.get(name)(task)
+    if not isinstance(opened, AbstractContextManager):
+        raise ConfigError(
+            f"robot {name!r}: its factory returned a {type(opened).__name__}, not a context "
+            "manager (write it as a @contextmanager function that yields the robot)"
+        )
+    with opened as robot:
+        problems = robot_problems(robot)
+        if problems:
+            raise ConfigError(f"robot {name!r} is not a Robot: {'; '.join(problems)}")
+        yield robot

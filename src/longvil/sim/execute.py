@@ -34,10 +34,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from longvil.bench.dataset import TaskSample, read_task_json, validate_task
 from longvil.domain import Action, Op, check_object_names
@@ -51,7 +52,15 @@ from longvil.errors import (
 )
 from longvil.program.compile import interpret_prefix
 from longvil.program.dsl import Call, GetPos, MoveTo, join_blocks, parse_prefix
-from longvil.robot import PhysicalState, Robot, RobotFailure, look_ahead, robot_problems
+from longvil.robot import (
+    DEFAULT_ROBOT,
+    PhysicalState,
+    Robot,
+    RobotFailure,
+    look_ahead,
+    open_robot,
+    robot_problems,
+)
 from longvil.sim._pybullet import pb
 from longvil.sim.panda import Panda, Touch
 from longvil.sim.scene import build_scene
@@ -62,6 +71,9 @@ from longvil.world.strict import (
     WorldState,
     state_differences,
 )
+
+if TYPE_CHECKING:
+    from longvil.sim.execution_video import ExecutionVideo
 
 
 @dataclass(frozen=True)
@@ -285,19 +297,24 @@ def execute_program(
     size: tuple[int, int] = (480, 270),
     fps: float = 24.0,
     on_action: StepCallback | None = None,
-    robot: Robot[Any] | None = None,
+    robot: Robot[Any] | str | None = None,
 ) -> Execution:
     """Run ``program`` on the task's scene; ``video``: also write an MP4 of the run.
 
     ``robot``: any :class:`~longvil.robot.Robot` already standing at the task's scene (a real
-    arm's driver, another simulator); by default the simulated Panda on a PyBullet scene built
-    from the task's ``positions``.  A video is recorded only of the simulated Panda.
+    arm's driver, another simulator), or the name of a registered one
+    (:data:`~longvil.robot.ROBOTS`: opened on the task's scene and closed after the run); by
+    default (``None`` or ``"panda-sim"``) the simulated Panda on a PyBullet scene built from the
+    task's ``positions``.  A video is recorded only of the simulated Panda.
     """
-    from longvil.sim.execution_video import ExecutionVideo
-
     _check_positions(task)
     t0 = time.perf_counter()
-    if robot is not None:
+    if isinstance(robot, str) and robot != DEFAULT_ROBOT:
+        if video is not None:
+            raise ConfigError(f"a video is recorded only of the simulated Panda, not {robot!r}")
+        with open_robot(robot, task) as opened:
+            return execute_program(task, program, on_action=on_action, robot=opened)
+    if robot is not None and not isinstance(robot, str):
         problems = robot_problems(robot)
         if problems:
             raise TypeError(f"{type(robot).__name__} is not a Robot: {'; '.join(problems)}")
@@ -305,6 +322,27 @@ def execute_program(
             raise ConfigError("a video is recorded only of the simulated Panda (robot=None)")
         touches = robot.touches if isinstance(robot, Panda) else []
         return _walk(task, program, robot, touches, on_action, t0)
+    with _panda_scene(task, video, size, fps) as (panda, recorder):
+        if recorder is not None:
+            recorder.still(panda, 0.6)
+        result = _walk(task, program, panda, panda.touches, on_action, t0)
+        if recorder is not None:
+            recorder.still(panda, 1.0)
+    result.video = str(video) if video is not None else None
+    result.wall_seconds = time.perf_counter() - t0
+    return result
+
+
+@contextmanager
+def _panda_scene(
+    task: TaskSample,
+    video: str | Path | None = None,
+    size: tuple[int, int] = (480, 270),
+    fps: float = 24.0,
+) -> Iterator[tuple[Panda, ExecutionVideo | None]]:
+    """The simulated Panda at the task's scene (settled), and the recorder of its video."""
+    from longvil.sim.execution_video import ExecutionVideo
+
     client = pb.connect(pb.DIRECT)
     if client < 0:  # pragma: no cover - PyBullet failure
         raise SimulationError("cannot start a PyBullet client")
@@ -315,18 +353,19 @@ def execute_program(
             recorder = ExecutionVideo(Path(video), client, size, fps)
         panda = Panda(scene, visual=recorder is not None, on_step=recorder)
         panda.settle()
-        if recorder is not None:
-            recorder.still(panda, 0.6)
-        result = _walk(task, program, panda, panda.touches, on_action, t0)
-        if recorder is not None:
-            recorder.still(panda, 1.0)
+        yield panda, recorder
     finally:
         if recorder is not None:
             recorder.close()
         pb.disconnect(client)
-    result.video = str(video) if video is not None else None
-    result.wall_seconds = time.perf_counter() - t0
-    return result
+
+
+@contextmanager
+def open_panda(task: TaskSample) -> Iterator[Panda]:
+    """``panda-sim``: the simulated Franka Panda at the task's scene (PyBullet, no window)."""
+    _check_positions(task)
+    with _panda_scene(task) as (panda, _):
+        yield panda
 
 
 def _walk(
