@@ -28,7 +28,7 @@ EXAMPLE_ENTRY_POINTS: dict[str, dict[str, str]] = {
         "example-outlines": "longvil_example_plugin.outlines:BoxOutlines"
     },
     "longvil.robots": {"example-robot": "longvil_example_plugin.robot:open_robot"},
-    "longvil.metrics": {"example-metric": "longvil_example_plugin.metric:SCORER"},
+    "longvil.metrics": {"LINES": "longvil_example_plugin.metric:SCORER"},
 }
 
 
