@@ -182,12 +182,14 @@ class Registry(Generic[T]):
             entry = self._entries[name]
             if name in self._checked:
                 return entry  # type: ignore[return-value]
+            origin = self._origin.get(name, "code")
         loaded = self._load(name, entry) if isinstance(entry, str) else entry
         checked = self._check(name, loaded) if self._check is not None else loaded
         with self._lock:
             if self._entries.get(name) is entry or self._entries.get(name) is checked:
                 self._entries[name] = checked  # type: ignore[assignment]
                 self._checked.add(name)
+                self._origin[name] = origin  # a hook that registered itself stays a plug-in
         return checked  # type: ignore[return-value]
 
     def _load(self, name: str, ref: str) -> object:

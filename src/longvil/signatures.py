@@ -100,9 +100,17 @@ def accepts_type(wanted: Any, given: Any) -> bool:
 
 
 def _type_name(t: Any) -> str:
-    if inspect.isclass(t) and not typing.get_args(t):
-        return t.__name__
-    return str(t).replace("typing.", "").replace("collections.abc.", "")
+    """``Sequence[SpatialItem]``, ``PlanStep | None``: short names, as written in code."""
+    if t is type(None):
+        return "None"
+    args = typing.get_args(t)
+    if _is_union(t):
+        return " | ".join(_type_name(a) for a in args)
+    origin = typing.get_origin(t)
+    if origin is None or not args:
+        return t.__name__ if inspect.isclass(t) else str(t).replace("typing.", "")
+    name = getattr(origin, "__name__", str(origin).replace("typing.", ""))
+    return f"{name}[{', '.join('...' if a is Ellipsis else _type_name(a) for a in args)}]"
 
 
 def _type_problem(impl: Callable[..., Any], proto: Callable[..., Any]) -> str | None:

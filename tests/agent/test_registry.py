@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from typing import Any
 
 import pytest
 
 from longvil.agent import tools
 from longvil.agent.pipeline import Pipeline
+from longvil.agent.registry import role_problems
+from longvil.agent.roles import Evidence, Scene, TemporalItem, TemporalResult, TemporalVerify
 from longvil.agent.tools import REGISTRY, BackendContext, Registry
 from longvil.config import ROLES, PipelineConfig, parse_role_overrides
 from longvil.errors import ConfigError
@@ -124,3 +127,106 @@ def test_role_overrides_and_role_backend() -> None:
     assert PipelineConfig(roles={"GetPlan": "vision"}).role_backend("GetPlan") == "vision"
     assert cfg.call_budget(3) == 10 and PipelineConfig(batched=True).call_budget(9) == 5
     assert PipelineConfig(max_calls=3).call_budget(9) == 3
+
+
+class Renamed:
+    def verify(self, scene: Scene, steps: Sequence[TemporalItem]) -> TemporalResult:
+        return TemporalResult({}, Evidence())
+
+
+class ExtraArgument:
+    def verify(self, scene: Scene, items: Sequence[TemporalItem], strict: bool) -> Any:
+        return None
+
+
+class WrongResult:
+    def verify(self, scene: Scene, items: Sequence[TemporalItem]) -> Evidence:
+        return Evidence()
+
+
+class Unannotated:
+    def verify(self, scene, items):  # type: ignore[no-untyped-def]
+        return TemporalResult({}, Evidence())
+
+
+def test_roles_are_told_apart_by_their_signatures() -> None:
+    from longvil.perception.backend import VisionSpatialVerify, VisionTemporalVerify
+
+    spatial = VisionSpatialVerify()
+    assert isinstance(spatial, TemporalVerify)  # the name-only protocol cannot tell them apart
+    assert role_problems(spatial, "TemporalVerify") == [
+        "verify(): parameter 'items' is Sequence[SpatialItem], but its callers pass "
+        "Sequence[TemporalItem]"
+    ]
+    assert role_problems(spatial, "SpatialVerify") == []
+    assert role_problems(VisionTemporalVerify(), "TemporalVerify") == []
+    reg = Registry()
+    reg.register("mixed", "TemporalVerify", lambda ctx: VisionSpatialVerify())
+    with pytest.raises(
+        ConfigError,
+        match=r"backend 'mixed': its TemporalVerify does not implement the TemporalVerify "
+        r"interface \(verify\(\): parameter 'items' is Sequence\[SpatialItem\]",
+    ):
+        reg.create("mixed", "TemporalVerify", BackendContext("mixed", PipelineConfig()))
+
+    assert role_problems(Renamed(), "TemporalVerify") == [
+        "verify(): parameter 2 is 'steps', not 'items'"
+    ]
+    assert role_problems(ExtraArgument(), "TemporalVerify") == [
+        "verify(): needs 'strict', which its callers do not pass"
+    ]
+    assert role_problems(WrongResult(), "TemporalVerify") == [
+        "verify(): returns Evidence, but its callers expect TemporalResult"
+    ]
+    assert role_problems(Unannotated(), "TemporalVerify") == []  # names and count still judged
+    assert role_problems(object(), "GetPlan") == ["no method get_plan()"]
+
+
+def test_every_builtin_role_passes_its_own_check_only() -> None:
+    ctx = BackendContext("openai", PipelineConfig(), lambda name: ScriptedVLM([]))
+    for backend in ("vision", "compiler", "static", "openai"):
+        for role in REGISTRY.roles_of(backend):
+            impl = REGISTRY.create(backend, role, ctx)
+            assert role_problems(impl, role) == [], (backend, role)
+            for other in set(REGISTRY.roles_of(backend)) - {role}:
+                if {role, other} != {"GenerateCode", "CorrectCode"}:  # the compiler does both
+                    assert role_problems(impl, other), (backend, role, other)
+
+
+def test_a_vlm_provider_is_a_role_backend() -> None:
+    from longvil.vlm.providers import VLM_PROVIDERS
+
+    VLM_PROVIDERS.register("in-code-vlm", lambda options: ScriptedVLM([], name="in-code-vlm"))
+    try:
+        assert REGISTRY.roles_of("in-code-vlm") == list(ROLES)
+        assert "in-code-vlm" in REGISTRY.providers("GetPlan")
+    finally:
+        VLM_PROVIDERS.unregister("in-code-vlm")
+        REGISTRY.unregister("in-code-vlm")
+
+
+def test_entry_points_a_role_table_and_the_older_hook(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Both forms of the ``longvil.backends`` group, from an installed distribution."""
+    import importlib
+    import sys
+
+    from tests.plugins.dist import install_example_plugin
+
+    site = install_example_plugin(tmp_path / "site")
+    monkeypatch.syspath_prepend(str(site))
+    importlib.invalidate_caches()
+    try:
+        reg = Registry()  # a fresh registry reads the entry points anew
+        ctx = BackendContext("example-backend", PipelineConfig())
+        assert reg.roles_of("example-backend") == ["GetPlan", "TemporalVerify", "SpatialVerify"]
+        assert type(reg.create("example-backend", "GetPlan", ctx)).__name__ == "BrightestFramePlan"
+        with pytest.raises(ConfigError, match="its TemporalVerify does not implement"):
+            reg.create("example-backend", "TemporalVerify", ctx)
+        assert reg.roles_of("example-hook") == ["GetPlan"]  # the hook registered it
+        assert reg.tables.origin("example-hook") == "longvil-example-plugin"
+        assert {"example-backend", "example-hook"} <= set(reg.providers("GetPlan"))
+    finally:
+        for name in [m for m in sys.modules if m.startswith("longvil_example_plugin")]:
+            del sys.modules[name]
