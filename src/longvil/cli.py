@@ -1189,6 +1189,26 @@ def _print_execution_files(out: Path) -> None:
 # --------------------------------------------------------------------------------------------
 
 
+# --------------------------------------------------------------------------------------------
+# plugins
+
+
+def _add_plugins(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "plugins",
+        help="list every extension point and what is registered (plug-ins included)",
+        description="Each kind, its entry-point group and its names (docs/extending.md).",
+    )
+    p.set_defaults(handler=_run_plugins)
+
+
+def _run_plugins(args: argparse.Namespace) -> int:
+    from longvil.plugins import describe
+
+    print("\n".join(describe()))
+    return 0
+
+
 COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_keyframes,
     _add_imitate,
@@ -1198,6 +1218,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_bench,
     _add_demo,
     _add_execute,
+    _add_plugins,
 ]
 
 

@@ -23,7 +23,7 @@ import importlib
 import logging
 import threading
 from collections.abc import Callable, Iterator
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 from longvil.errors import ConfigError
 
@@ -44,10 +44,11 @@ def load_reference(ref: str) -> object:
     return obj
 
 
-def callable_entry(kind: str) -> Callable[[str, object], Callable[..., object]]:
-    """A ``check`` for registries of factories: the loaded entry must be callable."""
+def callable_entry(kind: str) -> Callable[[str, object], Any]:
+    """A ``check`` for registries of factories: the loaded entry must be callable (what it is
+    called with is the kind's contract, checked where it is called)."""
 
-    def check(name: str, entry: object) -> Callable[..., object]:
+    def check(name: str, entry: object) -> Any:
         if not callable(entry):
             raise ConfigError(
                 f"{kind} {name!r} is not callable (a {type(entry).__name__}); "

@@ -57,6 +57,21 @@ def test_without_the_entry_points_the_names_are_unknown(tmp_path: Path) -> None:
     assert "unknown robot 'example-robot' (valid: panda-sim)" in proc.stderr
 
 
+def test_plugins_lists_every_kind_with_its_distribution(site: Path) -> None:
+    from tests.plugins.dist import EXAMPLE_ENTRY_POINTS
+
+    listing = ok(run_longvil(site, "plugins")).stdout
+    groups = [g for g in EXAMPLE_ENTRY_POINTS if g != "longvil.metrics"]
+    if importlib.util.find_spec("longvil.bench.scorers") is not None:
+        groups.append("longvil.metrics")
+    for group in groups:
+        assert f"(entry points: {group};" in listing
+        for name in EXAMPLE_ENTRY_POINTS[group]:
+            assert f"  {name}  [longvil-example-plugin]" in listing, (group, name)
+    assert "  example-vlm  [longvil-example-plugin]" in listing.split("VLM providers")[0]
+    assert "  panda-sim\n" in listing and "  compiler\n" in listing
+
+
 def test_a_method(site: Path, data: Path, tmp_path: Path) -> None:
     pred = tmp_path / "pred"
     ok(run_longvil(site, "bench", "run", "--data", data, "--out", pred, "--method",

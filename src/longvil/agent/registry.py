@@ -22,8 +22,8 @@ although both have a ``verify`` method.
 
 from __future__ import annotations
 
-import functools
 import importlib
+import inspect
 import logging
 import threading
 from collections.abc import Callable, Mapping
@@ -67,9 +67,15 @@ PLUGIN_MODULES: dict[str, str] = {"vision": "longvil.perception.backend"}
 ENTRY_POINT_GROUP = "longvil.backends"
 
 
-@functools.lru_cache(maxsize=256)
+_CHECKED: dict[tuple[type, str], tuple[str, ...]] = {}
+
+
 def _type_problems(cls: type, role: str) -> tuple[str, ...]:
-    return tuple(protocol_problems(cls, ROLE_PROTOCOLS[role]))
+    """The problems of a class as ``role`` (judged once per class and role)."""
+    key = (cls, role)
+    if key not in _CHECKED:
+        _CHECKED[key] = tuple(protocol_problems(cls, ROLE_PROTOCOLS[role]))
+    return _CHECKED[key]
 
 
 def role_problems(impl: object, role: str) -> list[str]:
@@ -79,11 +85,8 @@ def role_problems(impl: object, role: str) -> list[str]:
     if role not in ROLE_PROTOCOLS:
         raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
     cls = type(impl)
-    if all(hasattr(cls, m) for m in _protocol_methods(role)):
-        try:
-            return list(_type_problems(cls, role))
-        except TypeError:  # an unhashable class: judge the instance
-            pass
+    if all(inspect.isfunction(getattr(cls, m, None)) for m in _protocol_methods(role)):
+        return list(_type_problems(cls, role))  # plain methods: the class says it all
     return protocol_problems(impl, ROLE_PROTOCOLS[role])
 
 

@@ -259,7 +259,7 @@ def _check_factory(name: str, entry: object) -> TrackerFactory:
             f"hand tracker {name!r} is not callable (a {type(entry).__name__}); register a "
             "factory (options) -> HandTracker"
         )
-    return entry  # type: ignore[return-value]
+    return entry
 
 
 #: the hand trackers by name (``--hands``); packages add theirs through the
