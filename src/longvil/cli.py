@@ -248,7 +248,9 @@ def _price(text: str) -> tuple[float, float]:
 def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     """The method and pipeline options ``imitate`` and ``bench run`` share."""
     p.add_argument(
-        "--method", default="longvil", help="longvil (default), or a baseline: seedo, gpt4v"
+        "--method",
+        default="longvil",
+        help="longvil (default), a baseline: seedo, gpt4v, or a plug-in's (longvil plugins)",
     )
     p.add_argument(
         "--method-option",
@@ -261,7 +263,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         help=(
             "backend of the visual roles: vision (offline, no model; the default), openai (any "
             "OpenAI-compatible server; the default with --preset/--model/--base-url and for the "
-            "baselines), replay (the default with --replay), scripted (with --script)"
+            "baselines), replay (the default with --replay), scripted (with --script), or a "
+            "plug-in's (longvil plugins)"
         ),
     )
     p.add_argument(

@@ -29,6 +29,11 @@ picked up again — or ignore it.
 
 :func:`robot_problems` checks an object against this protocol by its methods' *signatures*
 (``isinstance(x, Robot)`` only checks that the names exist).
+
+Robots by name: :data:`ROBOTS` (``longvil execute --robot NAME``, ``execute_program(...,
+robot=NAME)``) holds factories ``(task) -> context manager of a Robot`` — ``panda-sim`` built in,
+others from the ``longvil.robots`` entry-point group (docs/extending.md); :func:`open_robot`
+opens one at a task's scene, checks it, and closes it when the run ends.
 """
 
 from __future__ import annotations

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -272,3 +273,54 @@ def test_the_panda_passed_in_runs_as_the_default_one(tmp_path: Path) -> None:
     for name, r in default.physical.objects.items():
         p = mine.physical.objects[name].position
         assert all(math.isclose(u, v, abs_tol=1e-9) for u, v in zip(r.position, p, strict=True))
+
+
+def test_a_robot_registered_by_name_is_opened_run_and_closed(tmp_path: Path) -> None:
+    from collections.abc import Iterator
+    from contextlib import contextmanager
+
+    from longvil.robot import ROBOTS
+    from longvil.world.strict import StrictWorld as World
+
+    task = blocks_task(tmp_path)
+    opened: list[DryRunRobot] = []
+    closed: list[bool] = []
+
+    @contextmanager
+    def open_dry_run(t: object) -> Iterator[DryRunRobot]:
+        assert t is task
+        robot = DryRunRobot(World(task.object_list, task.xy()))
+        opened.append(robot)
+        try:
+            yield robot
+        finally:
+            closed.append(True)
+
+    ROBOTS.register("dry-run", open_dry_run)
+    ROBOTS.register("not-a-context", lambda t: DryRunRobot(World(task.object_list, task.xy())))
+    ROBOTS.register("bad-robot", "tests.sim.test_robot_protocol:_bad_robot")
+    try:
+        by_name = execute_program(task, ground_truth_program(task), robot="dry-run")
+        by_hand = execute_program(
+            task, ground_truth_program(task), robot=DryRunRobot(World(task.object_list, task.xy()))
+        )
+        assert by_name.ok and by_name.matches_symbolic and closed == [True]
+        assert [s.action for s in by_name.steps] == [s.action for s in by_hand.steps]
+        assert opened[0].calls[-1] == ("retreat", "the end: back off")
+        with pytest.raises(ConfigError, match="only of the simulated Panda, not 'dry-run'"):
+            execute_program(task, "open()\n", robot="dry-run", video=tmp_path / "run.mp4")
+        with pytest.raises(ConfigError, match=r"not a context manager \(write it as a"):
+            execute_program(task, "open()\n", robot="not-a-context")
+        with pytest.raises(ConfigError, match=r"robot 'bad-robot' is not a Robot: moveto\(\)"):
+            execute_program(task, "open()\n", robot="bad-robot")
+        with pytest.raises(ConfigError, match=r"unknown robot 'ur5' \(valid: .*panda-sim"):
+            execute_program(task, "open()\n", robot="ur5")
+    finally:
+        for name in ("dry-run", "not-a-context", "bad-robot"):
+            ROBOTS.unregister(name)
+
+
+def _bad_robot(task: object) -> Any:
+    from contextlib import nullcontext
+
+    return nullcontext(_NoKeywords())

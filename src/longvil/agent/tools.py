@@ -87,8 +87,9 @@ from longvil.agent.vlm_roles import (
     register_vlm_backend,
 )
 from longvil.errors import ModelReplyError
+from longvil.vlm.providers import BUILTIN_PROVIDERS
 
-for _name in ("openai", "replay", "scripted"):
+for _name in BUILTIN_PROVIDERS:  # plug-in providers become backends on first use (registry.py)
     register_vlm_backend(_name)
 REGISTRY.register_backend(
     "compiler",

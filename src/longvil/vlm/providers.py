@@ -88,9 +88,15 @@ def _scripted_from_file(path: Path, model: str | None) -> VLM:
 VLM_PROVIDERS: Registry[VLMFactory] = Registry(
     "VLM provider", "longvil.vlm_providers", check=callable_entry("VLM provider")
 )
-VLM_PROVIDERS.register("openai", openai_vlm)
-VLM_PROVIDERS.register("replay", replay_vlm)
-VLM_PROVIDERS.register("scripted", scripted_vlm)
+_BUILTINS: dict[str, VLMFactory] = {
+    "openai": openai_vlm,
+    "replay": replay_vlm,
+    "scripted": scripted_vlm,
+}
+#: the providers that come with longvil
+BUILTIN_PROVIDERS = tuple(_BUILTINS)
+for _name, _factory in _BUILTINS.items():
+    VLM_PROVIDERS.register(_name, _factory)
 
 
 def provider_names() -> list[str]:
@@ -117,4 +123,4 @@ def build_provider(name: str, opts: VLMOptions) -> VLM:
     return vlm
 
 
-__all__ = ["VLM_PROVIDERS", "VLMFactory", "build_provider", "provider_names"]
+__all__ = ["BUILTIN_PROVIDERS", "VLM_PROVIDERS", "VLMFactory", "build_provider", "provider_names"]
