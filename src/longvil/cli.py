@@ -987,6 +987,9 @@ def _run_keyframes(args: argparse.Namespace) -> int:
     options = {"max_side": args.max_side, "detect_every": args.detect_every}
     if args.hands == "skin":
         options.pop("detect_every")
+    from longvil.video.hands import get_tracker
+
+    tracker = get_tracker(args.hands, **options)  # an unknown name or option: before any work
     with open_video(args.video, fps=args.fps) as video:
         try:  # before the minutes of tracking, not after
             args.out.mkdir(parents=True, exist_ok=True)
@@ -994,9 +997,7 @@ def _run_keyframes(args: argparse.Namespace) -> int:
             raise LongvilError(
                 f"{args.out}: cannot create the output folder ({exc.strerror or exc})"
             ) from None
-        result = extract_keyframes(
-            video, args.hands, params, progress=not args.no_progress, tracker_options=options
-        )
+        result = extract_keyframes(video, tracker, params, progress=not args.no_progress)
         paths = write_keyframe_outputs(result, video, args.out)
     rng = result.tracks.hand_frame_range
     seen = f"frames {rng[0]}..{rng[1]}" if rng else "no frame"

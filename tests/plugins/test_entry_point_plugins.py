@@ -55,6 +55,10 @@ def test_without_the_entry_points_the_names_are_unknown(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "unknown robot 'example-robot' (valid: panda-sim)" in proc.stderr
+    out = tmp_path / "kf"
+    proc = run_longvil(bare, "keyframes", VIDEO, "--out", out, "--hands", "example-tracker")
+    assert proc.returncode == 2 and not out.exists()  # refused before any work
+    assert "unknown hand tracker 'example-tracker' (valid: auto, mediapipe, skin)" in proc.stderr
 
 
 def test_plugins_lists_every_kind_with_its_distribution(site: Path) -> None:
