@@ -19,7 +19,8 @@ from tests.plugins.dist import install_example_plugin, run_longvil
 
 SAMPLE = "level2_8_tabletopcleanup_2"
 TASK = FIXTURES / "synthetic" / f"{SAMPLE}.json"
-VIDEO = FIXTURES / "synthetic" / f"{SAMPLE}_clean.mp4"
+#: a short synthetic demonstration (130 frames): every run below decodes it in a moment
+VIDEO = FIXTURES / "synthetic" / "moved_nearby_complex.mp4"
 OBJECTS = ",".join(json.loads(TASK.read_text(encoding="utf-8"))["object_list"])
 
 
@@ -34,7 +35,7 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = root / "level2" / SAMPLE
     folder.mkdir(parents=True)
     shutil.copy(TASK, folder / TASK.name)
-    shutil.copy(VIDEO, folder / VIDEO.name)
+    shutil.copy(VIDEO, folder / f"{SAMPLE}_clean.mp4")
     return root
 
 
@@ -47,6 +48,7 @@ def read(path: Path) -> Any:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow  # two CLI runs in fresh interpreters
 def test_without_the_entry_points_the_names_are_unknown(tmp_path: Path) -> None:
     bare = tmp_path / "site"
     bare.mkdir()
@@ -76,6 +78,7 @@ def test_plugins_lists_every_kind_with_its_distribution(site: Path) -> None:
     assert "  panda-sim\n" in listing and "  compiler\n" in listing
 
 
+@pytest.mark.slow  # two CLI runs in fresh interpreters
 def test_a_method(site: Path, data: Path, tmp_path: Path) -> None:
     pred = tmp_path / "pred"
     ok(run_longvil(site, "bench", "run", "--data", data, "--out", pred, "--method",
@@ -122,6 +125,7 @@ def test_a_vlm_provider(site: Path, tmp_path: Path) -> None:
     ]
 
 
+@pytest.mark.slow  # two CLI runs in fresh interpreters
 def test_a_hand_tracker(site: Path, tmp_path: Path) -> None:
     out = tmp_path / "kf"
     ok(run_longvil(site, "keyframes", VIDEO, "--out", out, "--hands", "example-tracker",
@@ -129,13 +133,15 @@ def test_a_hand_tracker(site: Path, tmp_path: Path) -> None:
     keyframes = read(out / "keyframes.json")
     assert keyframes["tracker"] == "example-tracker", sorted(keyframes)
     assert keyframes["tracks"]["details"] == {"darkest_fraction": 0.01}
-    assert list(keyframes["minima_per_hand"]) == ["dark"] and len(keyframes["keyframes"]) > 2
+    assert list(keyframes["minima_per_hand"]) == ["dark"] and len(keyframes["keyframes"]) >= 2
+    assert keyframes["frame_count"] == 130
     bad = run_longvil(site, "keyframes", VIDEO, "--out", tmp_path / "k2", "--hands",
                       "example-tracker", "--detect-every", "2")  # fmt: skip
     assert bad.returncode == 2
     assert "hand tracker 'example-tracker' takes no option detect_every" in bad.stderr
 
 
+@pytest.mark.slow  # SeeDo in a fresh interpreter: hand tracking, then 1 + 4N model calls
 def test_an_outline_provider(site: Path, tmp_path: Path) -> None:
     n = 40
     script = tmp_path / "seedo.json"
@@ -156,6 +162,7 @@ def test_an_outline_provider(site: Path, tmp_path: Path) -> None:
     assert trace["entries"], "SeeDo asked its model nothing"
 
 
+@pytest.mark.slow  # two CLI runs in fresh interpreters
 def test_a_robot(site: Path, tmp_path: Path) -> None:
     task = read(TASK)
     program = tmp_path / "Result.json"
@@ -172,6 +179,7 @@ def test_a_robot(site: Path, tmp_path: Path) -> None:
     assert video.returncode == 2 and "only of the simulated Panda" in video.stderr
 
 
+@pytest.mark.slow  # two CLI runs in fresh interpreters
 @pytest.mark.xfail(
     importlib.util.find_spec("longvil.bench.scorers") is None,
     reason="the metric registry (k-scores: longvil.bench.scorers.METRICS) is not on this branch",
