@@ -35,7 +35,7 @@ from longvil.agent.run_state import RunState
 from longvil.config import ALL_ROLES, PipelineConfig
 from longvil.errors import ConfigError
 from longvil.registry import Registry as _Registry
-from longvil.signatures import protocol_problems
+from longvil.signatures import protocol_methods, protocol_problems
 from longvil.vlm.base import VLM
 
 log = logging.getLogger(__name__)
@@ -85,15 +85,11 @@ def role_problems(impl: object, role: str) -> list[str]:
     if role not in ROLE_PROTOCOLS:
         raise ConfigError(f"unknown role {role!r} (roles: {', '.join(ALL_ROLES)})")
     cls = type(impl)
-    if all(inspect.isfunction(getattr(cls, m, None)) for m in _protocol_methods(role)):
+    if all(
+        inspect.isfunction(getattr(cls, m, None)) for m in protocol_methods(ROLE_PROTOCOLS[role])
+    ):
         return list(_type_problems(cls, role))  # plain methods: the class says it all
     return protocol_problems(impl, ROLE_PROTOCOLS[role])
-
-
-def _protocol_methods(role: str) -> tuple[str, ...]:
-    from longvil.signatures import protocol_methods
-
-    return protocol_methods(ROLE_PROTOCOLS[role])
 
 
 def _role_table(name: str, table: Mapping[Any, Any]) -> RoleTable:
@@ -114,6 +110,7 @@ class Registry:
 
     def __init__(self) -> None:
         self._lock = threading.RLock()
+        self._load_lock = threading.RLock()
         self._tried: set[str] = set()
         self._import_errors: dict[str, ImportError] = {}
         self._plugin_errors: dict[str, ConfigError] = {}
@@ -163,10 +160,16 @@ class Registry:
     # -- looking up ---------------------------------------------------------------------------
 
     def _load(self, backend: str) -> None:
-        with self._lock:
-            if backend in self._tried or self.tables.loaded(backend) is not None:
-                return
-            self._tried.add(backend)
+        """Find ``backend`` once: its plug-in module, its entry point, or its VLM provider.
+        One thread at a time, so that a second caller never sees it half loaded."""
+        with self._load_lock:
+            with self._lock:
+                if backend in self._tried or self.tables.loaded(backend) is not None:
+                    return
+                self._tried.add(backend)
+            self._find(backend)
+
+    def _find(self, backend: str) -> None:
         module = PLUGIN_MODULES.get(backend)
         if module is not None:
             try:
