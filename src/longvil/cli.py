@@ -366,7 +366,9 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
         help="use these keyframes (0,43,75 or keyframes.json)",
     )
     p.add_argument(
-        "--hands", default="auto", help="hand detector for keyframes (auto, mediapipe, skin)"
+        "--hands",
+        default="auto",
+        help="hand tracker for keyframes (auto, mediapipe, skin or a plug-in's)",
     )
     p.add_argument(
         "--keyframes-from",
