@@ -6,7 +6,6 @@ code: without the entry points every one of these names is unknown (exit 2)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -67,10 +66,7 @@ def test_plugins_lists_every_kind_with_its_distribution(site: Path) -> None:
     from tests.plugins.dist import EXAMPLE_ENTRY_POINTS
 
     listing = ok(run_longvil(site, "plugins")).stdout
-    groups = [g for g in EXAMPLE_ENTRY_POINTS if g != "longvil.metrics"]
-    if importlib.util.find_spec("longvil.bench.scorers") is not None:
-        groups.append("longvil.metrics")
-    for group in groups:
+    for group in EXAMPLE_ENTRY_POINTS:
         assert f"(entry points: {group};" in listing
         for name in EXAMPLE_ENTRY_POINTS[group]:
             assert f"  {name}  [longvil-example-plugin]" in listing, (group, name)
@@ -180,11 +176,6 @@ def test_a_robot(site: Path, tmp_path: Path) -> None:
 
 
 @pytest.mark.slow  # two CLI runs in fresh interpreters
-@pytest.mark.xfail(
-    importlib.util.find_spec("longvil.bench.scorers") is None,
-    reason="the metric registry (k-scores: longvil.bench.scorers.METRICS) is not on this branch",
-    strict=True,
-)
 def test_a_metric(site: Path, data: Path, tmp_path: Path) -> None:
     pred = tmp_path / "pred"
     ok(run_longvil(site, "bench", "run", "--data", data, "--out", pred, "--method",
