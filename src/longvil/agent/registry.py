@@ -37,6 +37,7 @@ from longvil.errors import ConfigError
 from longvil.registry import Registry as _Registry
 from longvil.signatures import protocol_methods, protocol_problems
 from longvil.vlm.base import VLM
+from longvil.vlm.providers import VLM_PROVIDERS
 
 log = logging.getLogger(__name__)
 
@@ -61,6 +62,16 @@ class BackendContext:
 RoleFactory = Callable[[BackendContext], Any]
 #: a backend: the factories of the roles it answers
 RoleTable = dict[str, RoleFactory]
+
+#: Registers the seven VLM roles of a VLM provider under its name; set by
+#: :mod:`longvil.agent.vlm_roles` (which builds on this module) through :func:`set_vlm_roles`.
+_VLM_ROLES: list[Callable[[str, Registry], None]] = []
+
+
+def set_vlm_roles(register: Callable[[str, Registry], None]) -> None:
+    """How a VLM provider's name becomes a backend (``register(name, registry)``)."""
+    _VLM_ROLES[:] = [register]
+
 
 #: Backends that live in modules imported on first use (the module registers them).
 PLUGIN_MODULES: dict[str, str] = {"vision": "longvil.perception.backend"}
@@ -186,12 +197,8 @@ class Registry:
                 log.warning("%s", exc)
                 self._plugin_errors[backend] = exc
             return
-        from longvil.vlm.providers import VLM_PROVIDERS
-
-        if backend in VLM_PROVIDERS:  # a VLM provider: the seven VLM roles over its model
-            from longvil.agent.vlm_roles import register_vlm_backend
-
-            register_vlm_backend(backend, self)
+        if backend in VLM_PROVIDERS and _VLM_ROLES:  # the seven VLM roles over its model
+            _VLM_ROLES[0](backend, self)
 
     def _known(self, backend: str) -> bool:
         self._load(backend)
@@ -210,8 +217,6 @@ class Registry:
     def providers(self, role: str) -> list[str]:
         """The backends that can answer ``role`` (built-in plug-ins, entry points and VLM
         providers included)."""
-        from longvil.vlm.providers import VLM_PROVIDERS
-
         for name in [*PLUGIN_MODULES, *self.tables.names(), *VLM_PROVIDERS.names()]:
             self._load(name)
         return sorted(b for b in self.tables.names() if role in self._table(b))

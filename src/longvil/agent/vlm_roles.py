@@ -9,7 +9,13 @@ from typing import Any
 from longvil.agent import parse
 from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.prompting import render
-from longvil.agent.registry import REGISTRY, BackendContext, Registry, RoleFactory
+from longvil.agent.registry import (
+    REGISTRY,
+    BackendContext,
+    Registry,
+    RoleFactory,
+    set_vlm_roles,
+)
 from longvil.agent.roles import (
     CallInfo,
     CodeFix,
@@ -444,6 +450,9 @@ def register_vlm_backend(name: str, registry: Registry | None = None) -> None:
     """Register all seven VLM roles under ``name`` (the backend's VLM comes from the context)."""
     reg = registry or REGISTRY
     reg.register_backend(name, {role: _vlm_factory(cls) for role, cls in VLM_ROLE_CLASSES.items()})
+
+
+set_vlm_roles(register_vlm_backend)  # a plug-in VLM provider's name is a backend on first use
 
 
 # --------------------------------------------------------------------------------------------

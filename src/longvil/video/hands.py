@@ -165,14 +165,9 @@ class AutoTracker:
         confident_fraction: float = 0.5,
         skin_advantage: float = 1.5,
     ) -> None:
-        if mediapipe is None or skin is None:
-            from longvil.video.mediapipe_tracker import MediaPipeTracker
-            from longvil.video.skin_tracker import SkinTracker
-
-            mediapipe = mediapipe or MediaPipeTracker()
-            skin = skin or SkinTracker()
-        self.mediapipe = mediapipe
-        self.skin = skin
+        # the two trackers by name (the registry imports them; they build on this module)
+        self.mediapipe = mediapipe or HAND_TRACKERS.get("mediapipe")()
+        self.skin = skin or HAND_TRACKERS.get("skin")()
         self.min_fraction = min_fraction
         self.min_frames = min_frames
         self.confident_fraction = confident_fraction
