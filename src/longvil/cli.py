@@ -14,6 +14,11 @@ from typing import TYPE_CHECKING, NoReturn
 
 from longvil import __version__
 from longvil import cli_types as num
+from longvil.bench.executor_options import (
+    add_executor_options,
+    config_cache_dir,
+    executor_from_args,
+)
 from longvil.errors import LongvilError
 from longvil.extras import missing_extra, require
 from longvil.outpaths import check_output_dir, check_output_file, error_of, writing
@@ -664,6 +669,7 @@ def _add_bench(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--retry-failed", action="store_true", help="run samples that failed before again"
     )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_options(r)
     r.add_argument(
         "--execute",
         action="store_true",
@@ -714,6 +720,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         check_executable(runnable)
     method_fn = MethodSample(args.method, config)
     fn: SampleFn = ExecutingSample(method_fn, args.execute_video) if args.execute else method_fn
+    executor = executor_from_args(args, config_cache_dir(config))
     record = {
         "method": args.method,
         "method_details": method_fn.details,
@@ -722,6 +729,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         "levels": args.levels,
         "limit": args.limit,
         "jobs": args.jobs,
+        "executor": args.executor,
         **({"execute": True, "execute_video": args.execute_video} if args.execute else {}),
         "pipeline": config.model_dump(mode="json"),
     }
@@ -733,6 +741,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed,
         progress=not args.no_progress,
         config=record,
+        executor=executor,
     )
     print(
         f"{summary.total} video(s): {summary.done} run, {summary.skipped} already finished, "
@@ -742,6 +751,8 @@ def _run_bench(args: argparse.Namespace) -> int:
     for o in summary.outcomes:
         if not o.ok:
             print(f"  failed: {o.key}: {o.error}")
+    if summary.lost:
+        print(f"  {summary.lost} video(s) lost with their Ray workers: the same command runs them")
     ev = score_finished(args.data, args.out, args.method)  # every finished sample in PRED
     if len(ev.samples) > summary.total:
         print(f"scores of all {len(ev.samples)} finished video(s) in {args.out}:")
@@ -752,7 +763,7 @@ def _run_bench(args: argparse.Namespace) -> int:
         f"wrote {args.out}/<id>_<condition>/Result.json{executed}, {args.out}/run.json, "
         f"{args.out}/scores.json"
     )
-    return 0
+    return 1 if summary.lost else 0
 
 
 # --------------------------------------------------------------------------------------------
@@ -881,6 +892,7 @@ def _add_synth(sub: argparse._SubParsersAction[_Parser]) -> None:
     )
     p.add_argument("--fps", type=num.fps, default=30.0, metavar="F", help="frame rate (30)")
     p.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="render processes (1)")
+    add_executor_options(p)
     p.add_argument(
         "--photometric",
         action="store_true",
@@ -908,7 +920,7 @@ def _run_synth(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         photometric=args.photometric,
     )
-    result = generate(options)
+    result = generate(options, executor_from_args(args))
     print(f"Synthetic LongVILBench: {len(result.tasks)} tasks (seed {args.seed}) in {args.out}")
     print(distribution_table(result.tasks), end="")
     if result.videos:
