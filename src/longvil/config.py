@@ -240,7 +240,7 @@ class KeyframeConfig(BaseModel):
         ),
     )
     hands: Annotated[str, Cli("--hands")] = Field(
-        "auto", description="hand detector for keyframes (auto, mediapipe, skin)"
+        "auto", description="hand tracker for keyframes (auto, mediapipe, skin or a plug-in's)"
     )
     delta_frames: Annotated[int | None, Cli("--delta-frames", "N")] = Field(
         None, ge=1, le=1_000_000, description="keyframe-completion gap threshold"
@@ -350,14 +350,16 @@ class PipelineConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     method: Annotated[str, Cli("--method")] = Field(
-        "longvil", description="longvil, or a baseline: seedo, gpt4v"
+        "longvil",
+        description="longvil (default), a baseline: seedo, gpt4v, or a plug-in's (longvil plugins)",
     )
     backend: Annotated[str, Cli("--backend")] = Field(
         "",
         description=(
             "backend of the visual roles: vision (offline, no model; the default), openai (any "
             "OpenAI-compatible server; the default with --preset/--model/--base-url and for the "
-            "baselines), replay (the default with --replay), scripted (with --script)"
+            "baselines), replay (the default with --replay), scripted (with --script), or a "
+            "plug-in's (longvil plugins)"
         ),
     )
     roles: Annotated[

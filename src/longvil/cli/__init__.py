@@ -21,6 +21,7 @@ from longvil.cli.execute import add_execute
 from longvil.cli.imitate import add_imitate
 from longvil.cli.keyframes import add_keyframes
 from longvil.cli.parser import Handler, Parser, Subparsers
+from longvil.cli.plugins import add_plugins
 from longvil.cli.synth import add_synth
 from longvil.errors import LongvilError
 from longvil.extras import missing_extra
@@ -35,6 +36,7 @@ COMMANDS: list[Callable[[Subparsers], None]] = [
     add_bench,
     add_demo,
     add_execute,
+    add_plugins,
 ]
 
 

@@ -40,6 +40,12 @@ def add_execute(sub: Subparsers) -> None:
     )
     p.add_argument("--video", type=Path, metavar="OUT.mp4", help="write a video of the run")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the result as JSON")
+    p.add_argument(
+        "--robot",
+        default="panda-sim",
+        metavar="NAME",
+        help="the robot: panda-sim (default, the simulated Panda) or a plug-in's (docs/extending.md)",
+    )
     p.add_argument("--no-render", action="store_true", help="render nothing (no video)")
     p.add_argument(
         "--size",
@@ -55,13 +61,15 @@ def add_execute(sub: Subparsers) -> None:
 
 def _execute_to(
     task_path: Path, program: Path, video: Path | None, json_path: Path | None,
-    size: tuple[int, int], fps: float, progress: bool = True,
+    size: tuple[int, int], fps: float, progress: bool = True, robot: str = "panda-sim",
 ) -> Execution:  # fmt: skip
     from longvil.execution_step import execute_file, write_execution
     from longvil.sim.execute import load_execution_task
 
     task = load_execution_task(task_path)
-    result = execute_file(task, program, video=video, size=size, fps=fps, progress=progress)
+    result = execute_file(
+        task, program, video=video, size=size, fps=fps, progress=progress, robot=robot
+    )
     if json_path is not None:
         with writing(json_path):
             write_execution(json_path, task, result)
@@ -81,8 +89,9 @@ def run_execute(args: argparse.Namespace) -> int:
     from longvil.execution_step import print_execution
 
     result = _execute_to(
-        args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress
-    )
+        args.task, args.program, video, args.json, args.size, args.fps, not args.no_progress,
+        args.robot,
+    )  # fmt: skip
     print_execution(result)
     if video is not None:
         print(f"wrote {video}")

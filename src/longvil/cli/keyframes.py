@@ -28,9 +28,9 @@ def add_keyframes(sub: Subparsers) -> None:
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument(
         "--hands",
-        choices=("auto", "mediapipe", "skin"),
         default="auto",
-        help="hand tracker (default auto)",
+        metavar="TRACKER",
+        help="hand tracker: auto (default), mediapipe, skin or a plug-in's (docs/extending.md)",
     )
     delta = p.add_mutually_exclusive_group()
     delta.add_argument(
@@ -98,6 +98,9 @@ def _run_keyframes(args: argparse.Namespace) -> int:
     options = {"max_side": args.max_side, "detect_every": args.detect_every}
     if args.hands == "skin":
         options.pop("detect_every")
+    from longvil.video.hands import get_tracker
+
+    tracker = get_tracker(args.hands, **options)  # an unknown name or option: before any work
     with open_video(args.video, fps=args.fps) as video:
         try:  # before the minutes of tracking, not after
             args.out.mkdir(parents=True, exist_ok=True)
@@ -105,9 +108,7 @@ def _run_keyframes(args: argparse.Namespace) -> int:
             raise LongvilError(
                 f"{args.out}: cannot create the output folder ({exc.strerror or exc})"
             ) from None
-        result = extract_keyframes(
-            video, args.hands, params, progress=not args.no_progress, tracker_options=options
-        )
+        result = extract_keyframes(video, tracker, params, progress=not args.no_progress)
         paths = write_keyframe_outputs(result, video, args.out)
     rng = result.tracks.hand_frame_range
     seen = f"frames {rng[0]}..{rng[1]}" if rng else "no frame"
