@@ -93,9 +93,9 @@ def imitate(
     """
     from longvil.agent.pipeline import Pipeline, read_object_list
     from longvil.agent.pipeline import imitate as run_pipeline
-    from longvil.bench.run_report import write_run_report
-    from longvil.config import PipelineConfig, VLMOptions
+    from longvil.config import Ablation, PipelineConfig, ReflectionConfig, VLMOptions
     from longvil.errors import ConfigError
+    from longvil.harness.report import write_report
     from longvil.run_folder import staged_run
 
     if objects is None:
@@ -104,7 +104,9 @@ def imitate(
         objects = read_object_list(Path(task))
     if config is None:
         config = PipelineConfig(
-            backend=backend, ablation=ablation, vlm=VLMOptions(model=model, base_url=base_url)
+            backend=backend,
+            reflection=ReflectionConfig(ablation=Ablation(ablation)),
+            vlm=VLMOptions(model=model, base_url=base_url),
         )
     out = Path(out)
     sample = _task_or_none(task)
@@ -114,7 +116,7 @@ def imitate(
                 Path(video), list(objects), stage, pipeline=Pipeline(config, progress=progress)
             )
         finally:
-            write_run_report(stage, sample, location=out)
+            write_report(stage, sample, location=out)
     return Imitation(out, res.result, res.plan, res.trace)
 
 
@@ -250,9 +252,9 @@ def report(
     (default ``PRED/report.html`` of the first).
     """
     from longvil.bench.bench_report import default_run_names, write_benchmark_report
-    from longvil.bench.run_report import write_run_report
     from longvil.bench.single_run import is_run_folder, sample_of_run
     from longvil.errors import ConfigError, DatasetError
+    from longvil.harness.report import write_report
 
     preds = [Path(pred)] if isinstance(pred, (str, Path)) else [Path(p) for p in pred]
     if not preds:
@@ -264,7 +266,7 @@ def report(
                 task = sample_of_run(load_benchmark(data), preds[0]).task
             except DatasetError:
                 task = None
-        page = write_run_report(preds[0], task)
+        page = write_report(preds[0], task)
         if out is not None and Path(out).resolve() != page.resolve():
             from longvil.io_utils import atomic_write_text
 

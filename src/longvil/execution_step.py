@@ -77,9 +77,11 @@ def execute_file(
     size: tuple[int, int] = (480, 270),
     fps: float = 24.0,
     progress: bool = True,
+    robot: str = "panda-sim",
 ) -> Execution:
     """Run ``program`` (a ``Result.json`` or a program file) on the task's scene, with a video
-    of the run into ``video`` when given."""
+    of the run into ``video`` when given; ``robot``: a registered robot's name
+    (:data:`longvil.robot.ROBOTS`)."""
     from longvil.progress import progress_bar
     from longvil.sim.execute import execute_program, read_program
 
@@ -90,7 +92,9 @@ def execute_file(
             bar.total = total
             bar.update(done - bar.n)
 
-        return execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
+        return execute_program(
+            task, text, video=video, size=size, fps=fps, on_action=on_action, robot=robot
+        )
 
 
 def write_execution(path: Path, task: TaskSample, result: Execution, goal: bool = False) -> None:
@@ -221,14 +225,14 @@ class ExecutingSample:
 
     def finish(self, sample: BenchSample, out_dir: Path) -> None:
         """Execute the sample's ``Result.json`` in ``out_dir`` and rewrite its run report."""
-        from longvil.bench.run_report import write_run_report
         from longvil.bench.runner import published_folder
+        from longvil.harness.report import write_report
 
         try:
             execute_run(out_dir, sample.task, video=self.video, progress=False)
         except LongvilError as exc:
             raise LongvilError(f"execution: {exc}") from exc
-        write_run_report(out_dir, sample.task, title=sample.key, location=published_folder(out_dir))
+        write_report(out_dir, sample.task, title=sample.key, location=published_folder(out_dir))
 
 
 __all__ = [

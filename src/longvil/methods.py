@@ -8,14 +8,19 @@ nothing until asked for).  An unknown name is a :class:`ConfigError` listing the
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+
+from pydantic import BaseModel, ConfigDict
 
 from longvil.config import PipelineConfig
 from longvil.errors import ConfigError
+from longvil.registry import Registry, callable_entry
+
+if TYPE_CHECKING:
+    from longvil.agent.outputs import ImitationResult
 
 
 @dataclass
@@ -26,6 +31,9 @@ class MethodRun:
     cost_usd: float = 0.0
     action_sequences: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: LongVIL's whole result (plan, trace, usage) for the command line to print; None for a
+    #: baseline
+    result: ImitationResult | None = None
 
 
 class Method(Protocol):
@@ -47,10 +55,24 @@ def method_details(method: Method) -> dict[str, Any]:
 MethodFactory = Callable[[PipelineConfig], Method]
 
 
+class GivenKeyframes(NamedTuple):
+    """``--keyframes``: the keyframes to use, and the completed list where one was given."""
+
+    initial: list[int]
+    final: list[int] | None = None
+
+
+class LongvilOptions(BaseModel):
+    """LongVIL's own ``--method-option`` values: none (its options are the configuration's)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
 class LongvilMethod:
     """LongVIL: keyframes → GetPlan → plan reflection → code generation → code reflection."""
 
     name = "longvil"
+    options_model = LongvilOptions
 
     def __init__(self, config: PipelineConfig) -> None:
         if config.method_options:
@@ -58,52 +80,72 @@ class LongvilMethod:
                 "--method-option is for the baselines (seedo, gpt4v); longvil takes none "
                 f"(got {', '.join(sorted(config.method_options))})"
             )
+        self.options = LongvilOptions()
         self.config = config
 
     def describe(self) -> dict[str, Any]:
         return {"ablation": self.config.ablation.value, "backend": self.config.backend}
 
     def imitate(
-        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
+        self,
+        video: Path,
+        objects: Sequence[str],
+        out_dir: Path,
+        progress: bool = False,
+        *,
+        keyframes: GivenKeyframes | None = None,
     ) -> MethodRun:
         from longvil.agent.pipeline import Pipeline, imitate
 
-        res = imitate(video, objects, out_dir, pipeline=Pipeline(self.config, progress=progress))
+        given = keyframes or GivenKeyframes([], None)
+        res = imitate(
+            video,
+            objects,
+            out_dir,
+            pipeline=Pipeline(self.config, progress=progress),
+            keyframes=given.initial if keyframes is not None else None,
+            keyframes_final=given.final,
+        )
         u = res.trace.usage
         return MethodRun(
             calls=u.calls - u.cached_calls,
             cost_usd=u.cost_usd,
             action_sequences=list(res.result["action_sequences"]),
             notes=list(res.plan.code_issues),
+            result=res,
         )
 
 
-_REGISTRY: dict[str, str | MethodFactory] = {
-    "longvil": LongvilMethod,
-    # baselines, imported on first use (docs/baselines.md)
-    "seedo": "longvil.baselines.seedo:SeeDoMethod",
-    "gpt4v": "longvil.baselines.gpt4v:GPT4VMethod",
-}
+#: the methods by name (``--method``); packages add theirs through the ``longvil.methods``
+#: entry-point group — the target is a factory ``(PipelineConfig) -> Method`` (docs/extending.md)
+METHODS: Registry[MethodFactory] = Registry(
+    "method", "longvil.methods", check=callable_entry("method")
+)
+METHODS.register("longvil", LongvilMethod)
+# baselines, imported on first use (docs/baselines.md)
+METHODS.register("seedo", "longvil.baselines.seedo:SeeDoMethod")
+METHODS.register("gpt4v", "longvil.baselines.gpt4v:GPT4VMethod")
 
 
 def register_method(name: str, factory: str | MethodFactory) -> None:
     """Register a method factory (or a ``"module:attribute"`` path to one)."""
-    _REGISTRY[name] = factory
+    METHODS.register(name, factory)
 
 
 def method_names() -> list[str]:
-    return sorted(_REGISTRY)
+    return METHODS.names()
 
 
 def get_method(name: str, config: PipelineConfig) -> Method:
-    entry = _REGISTRY.get(name)
-    if entry is None:
-        raise ConfigError(f"unknown method {name!r} (valid: {', '.join(method_names())})")
-    if isinstance(entry, str):
-        module, _, attr = entry.partition(":")
-        entry = getattr(importlib.import_module(module), attr)
-        _REGISTRY[name] = entry
-    return entry(config)
+    method = METHODS.get(name)(config)
+    if not isinstance(getattr(method, "name", None), str) or not callable(
+        getattr(method, "imitate", None)
+    ):
+        raise ConfigError(
+            f"method {name!r}: its factory made a {type(method).__name__}, which has no "
+            "name and imitate(video, objects, out_dir, progress)"
+        )
+    return method
 
 
 class MethodSample:

@@ -17,8 +17,9 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, Field
 
-from longvil.agent.frames import FrameSource, Keyframes
+from longvil.agent.frames import Keyframes
 from longvil.domain import Op, PlanStep, Relation
+from longvil.harness.frames import FrameSource
 from longvil.harness.records import CallRecord
 
 # --------------------------------------------------------------------------------------------

@@ -1,5 +1,5 @@
-"""Plan-step helpers shared by the pipeline: frame segments for verification, the words for
-what a correction changed, and the call budget."""
+"""Plan-step helpers shared by the pipeline: frame segments for verification and the words for
+what a correction changed (the call budget: :mod:`longvil.agent.budget`)."""
 
 from __future__ import annotations
 
@@ -7,27 +7,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from longvil.agent.roles import Evidence
+from longvil.agent.budget import CallBudget
 from longvil.domain import PlanStep
-from longvil.harness.frames import SharedFrames as SharedFrames
+from longvil.harness.frames import SharedFrames
 
-
-class CallBudget:
-    """Counts model calls (cache hits included, so a warm re-run takes the same path)."""
-
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
-        self.used = 0
-        self.skipped: list[str] = []
-
-    def left(self) -> int:
-        return self.limit - self.used
-
-    def allows(self, n: int = 1) -> bool:
-        return self.used + n <= self.limit
-
-    def spend(self, evidence: Evidence) -> None:
-        self.used += len(evidence.calls)
+__all__ = ["CallBudget", "SharedFrames", "segment_of", "step_changes"]
 
 
 def step_changes(old: PlanStep | None, new: PlanStep | None) -> list[str]:

@@ -8,7 +8,13 @@ from typing import Any
 
 from longvil.agent import parse
 from longvil.agent.prompting import render
-from longvil.agent.registry import REGISTRY, BackendContext, Registry, RoleFactory
+from longvil.agent.registry import (
+    REGISTRY,
+    BackendContext,
+    Registry,
+    RoleFactory,
+    set_vlm_roles,
+)
 from longvil.agent.roles import (
     CallInfo,
     CodeFix,
@@ -145,7 +151,10 @@ class _VLMRole:
             rgb = scene.frames.read(int(f))
             out.append(
                 ImagePart.from_array(
-                    rgb, self.config.max_side, f"Frame {int(f)}", self.config.jpeg_quality
+                    rgb,
+                    self.config.frames.max_side,
+                    f"Frame {int(f)}",
+                    self.config.frames.jpeg_quality,
                 )
             )
         return out
@@ -167,9 +176,9 @@ class _VLMRole:
             messages=(Message.system(prompt.system), Message("user", tuple(parts))),
             role=self.role,
             json_schema=SCHEMAS.get(self.role),
-            temperature=self.config.temperature,
-            max_tokens=self.config.max_tokens,
-            force_cache=self.config.force_cache,
+            temperature=self.config.vlm.temperature,
+            max_tokens=self.config.vlm.max_tokens,
+            force_cache=self.config.vlm.force_cache,
             tags={"steps": ",".join(str(s) for s in steps)} if steps else {},
         )
         reply = self.vlm.complete(request)
@@ -445,3 +454,6 @@ def register_vlm_backend(name: str, registry: Registry | None = None) -> None:
     """Register all seven VLM roles under ``name`` (the backend's VLM comes from the context)."""
     reg = registry or REGISTRY
     reg.register_backend(name, {role: _vlm_factory(cls) for role, cls in VLM_ROLE_CLASSES.items()})
+
+
+set_vlm_roles(register_vlm_backend)  # a plug-in VLM provider's name is a backend on first use
