@@ -278,18 +278,12 @@ def _oversized() -> list[str]:
     return sorted(found)
 
 
-#: being split by their owners this round (k-core: cli.py, agent/pipeline.py; i-track:
-#: perception/config/tracking.py's TrackingConfig); the lead makes the test strict once they are
-KNOWN_OVERSIZED = (
-    "longvil.agent.pipeline",
-    "longvil.cli",
-    "longvil.perception.config.tracking",
-)
+#: over the limit after this round's splits: i-track's TrackingConfig (69 documented fields,
+#: perception/config/tracking.py); the lead makes the test strict once it is split or exempted
+KNOWN_OVERSIZED = ("longvil.perception.config.tracking",)
 
 
-@pytest.mark.xfail(
-    strict=False, reason=f"modules being split this round: {', '.join(KNOWN_OVERSIZED)}"
-)
+@pytest.mark.xfail(strict=False, reason=f"known over the limit: {', '.join(KNOWN_OVERSIZED)}")
 def test_no_module_or_class_too_big() -> None:
     found = _oversized()
     assert not found, (
