@@ -225,14 +225,14 @@ class ExecutingSample:
 
     def finish(self, sample: BenchSample, out_dir: Path) -> None:
         """Execute the sample's ``Result.json`` in ``out_dir`` and rewrite its run report."""
-        from longvil.bench.run_report import write_run_report
         from longvil.bench.runner import published_folder
+        from longvil.harness.report import write_report
 
         try:
             execute_run(out_dir, sample.task, video=self.video, progress=False)
         except LongvilError as exc:
             raise LongvilError(f"execution: {exc}") from exc
-        write_run_report(out_dir, sample.task, title=sample.key, location=published_folder(out_dir))
+        write_report(out_dir, sample.task, title=sample.key, location=published_folder(out_dir))
 
 
 __all__ = [

@@ -28,14 +28,7 @@ from typing import Any
 
 from longvil.agent.budget import CallBudget
 from longvil.agent.code_reflection import generate_and_check
-from longvil.agent.frames import (
-    FrameSource,
-    KeyframeExtractor,
-    Keyframes,
-    extract_with_hands,
-    open_frames,
-    video_fingerprint,
-)
+from longvil.agent.frames import KeyframeExtractor, Keyframes, extract_with_hands
 from longvil.agent.keyframe_stage import (
     KEYFRAME_NAMESPACE,
     KEYFRAME_VERSION,
@@ -44,17 +37,24 @@ from longvil.agent.keyframe_stage import (
     select_keyframes,
 )
 from longvil.agent.outputs import ImitationResult, write_outputs
-from longvil.agent.pictures import KeptFrames, keyframe_sheet
 from longvil.agent.plan_reflection import reflect_plan
 from longvil.agent.records import PlanDocument, StepRecord, Trace
 from longvil.agent.run_context import RunContext
-from longvil.agent.steps import SharedFrames, segment_of, step_changes
-from longvil.agent.tools import REGISTRY, Registry, Scene, build_vlm
-from longvil.agent.vlm_roles import config_cache, open_vlm
+from longvil.agent.steps import segment_of, step_changes
+from longvil.agent.tools import REGISTRY, Registry, Scene
 from longvil.config import PipelineConfig
-from longvil.domain import PlanStep, canonical_name
+from longvil.domain import PlanStep
 from longvil.errors import ConfigError, LongvilError, ModelReplyError
-from longvil.io_utils import atomic_write_json
+from longvil.harness.frames import (
+    FrameSource,
+    SharedFrames,
+    check_objects,
+    open_frames,
+    video_fingerprint,
+)
+from longvil.harness.models import build_vlm, config_cache, open_vlm
+from longvil.harness.outputs import write_run_files
+from longvil.harness.pictures import KeptFrames, keyframe_sheet
 from longvil.progress import progress_scope
 from longvil.vlm.base import VLM
 from longvil.vlm.cache import Cache
@@ -300,20 +300,6 @@ def _reads_pixels(ctx: RunContext) -> bool:
 # --------------------------------------------------------------------------------------------
 
 
-def check_objects(objects: Sequence[str]) -> tuple[str, ...]:
-    """The object list, stripped; an empty list or a name given twice is a :class:`ConfigError`."""
-    names = [str(o).strip() for o in objects if str(o).strip()]
-    if not names:
-        raise ConfigError('the object list is empty (give --objects "a,b,c" or --task SAMPLE.json)')
-    seen: dict[str, str] = {}
-    for n in names:
-        key = canonical_name(n)
-        if key in seen:
-            raise ConfigError(f"object {n!r} is listed twice")
-        seen[key] = n
-    return tuple(names)
-
-
 def read_object_list(task_path: str | Path) -> list[str]:
     """Only ``object_list`` from a LongVILBench sample: nothing else of the file (its actions,
     positions, code — the ground truth) is returned, so nothing else can reach the pipeline."""
@@ -357,7 +343,7 @@ def imitate(
             video, objects, keyframes, keyframes_final, keyframe_dir=out / "keyframes", context=ctx
         )
     except LongvilError:
-        atomic_write_json(out / "trace.json", ctx.trace.model_dump(mode="json"))
+        write_run_files(out, trace=ctx.trace)
         raise
     kf_dir = out / "keyframes"
     extracted = {p.stem: p for p in sorted(kf_dir.glob("*"))} if kf_dir.is_dir() else {}

@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.records import CorrectionRecord, SpatialRecord, StepRecord, TemporalRecord
+from longvil.agent.roles import Label, ParsedStep
 from longvil.agent.run_context import RunContext
 from longvil.agent.steps import segment_of, step_changes
 from longvil.agent.tools import (

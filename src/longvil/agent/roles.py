@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -16,10 +17,10 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, Field
 
-from longvil.agent.frames import FrameSource, Keyframes
-from longvil.agent.parse import Label, ParsedStep
+from longvil.agent.frames import Keyframes
 from longvil.domain import Op, PlanStep, Relation
-from longvil.vlm.base import VLMReply, VLMRequest
+from longvil.harness.frames import FrameSource
+from longvil.harness.records import CallRecord
 
 # --------------------------------------------------------------------------------------------
 # Shared inputs and outputs
@@ -35,38 +36,30 @@ class Scene:
     video: str = ""
 
 
-class CallInfo(BaseModel):
-    """One model call a role made."""
+class Label(StrEnum):
+    """A verification's answer."""
 
-    backend: str
-    model: str
-    endpoint: str
-    request_hash: str
-    latency_s: float = 0.0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-    cost_usd: float = 0.0
-    cached: bool = False
-    http_attempts: int = 0
-    images: list[str] = Field(default_factory=list)
-    reply: str = ""
+    YES = "yes"
+    NO = "no"
+    UNCLEAR = "unclear"
 
-    @staticmethod
-    def of(reply: VLMReply, request: VLMRequest, endpoint: str) -> CallInfo:
-        return CallInfo(
-            backend=reply.backend,
-            model=reply.model,
-            endpoint=endpoint,
-            request_hash=reply.request_hash,
-            latency_s=round(reply.latency_s, 4),
-            prompt_tokens=reply.usage.prompt_tokens,
-            completion_tokens=reply.usage.completion_tokens,
-            cost_usd=round(reply.cost_usd, 8),
-            cached=reply.cached,
-            http_attempts=reply.http_attempts,
-            images=[i.label or i.sha256[:12] for i in request.images],
-            reply=reply.text,
-        )
+
+@dataclass(frozen=True)
+class ParsedStep:
+    """A step read from a reply: ``step`` is ``None`` when the reply's action was rejected."""
+
+    source: str
+    step: PlanStep | None
+    problems: tuple[str, ...] = ()
+    mentions: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.step is not None
+
+
+#: one model call a role made (the harness's one call record)
+CallInfo = CallRecord
 
 
 class Evidence(BaseModel):

@@ -3,54 +3,15 @@ what a correction changed (the call budget: :mod:`longvil.agent.budget`)."""
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from longvil.agent.budget import CallBudget
 from longvil.domain import PlanStep
+from longvil.harness.frames import SharedFrames
 
 __all__ = ["CallBudget", "SharedFrames", "segment_of", "step_changes"]
-
-
-class SharedFrames:
-    """A thread-safe, caching view of a frame source (roles read frames concurrently)."""
-
-    def __init__(self, inner: Any, capacity: int = 64) -> None:
-        self._inner = inner
-        self._lock = threading.Lock()
-        self._cache: OrderedDict[int, npt.NDArray[np.uint8]] = OrderedDict()
-        self._capacity = capacity
-
-    @property
-    def fps(self) -> float:
-        return float(self._inner.fps)
-
-    @property
-    def frame_count(self) -> int:
-        return int(self._inner.frame_count)
-
-    def read(self, index: int) -> npt.NDArray[np.uint8]:
-        with self._lock:
-            if index in self._cache:
-                self._cache.move_to_end(index)
-                return self._cache[index]
-            frame = np.asarray(self._inner.read(int(index)), dtype=np.uint8)
-            self._cache[index] = frame
-            if len(self._cache) > self._capacity:
-                self._cache.popitem(last=False)
-            return frame
-
-    def prefetch(self, indices: Sequence[int]) -> None:
-        """Decode ``indices`` in increasing order (a forward pass, not a seek per frame)."""
-        wanted = sorted({int(i) for i in indices})
-        self._capacity = max(self._capacity, len(wanted) + 16)
-        for i in wanted:
-            self.read(i)
 
 
 def step_changes(old: PlanStep | None, new: PlanStep | None) -> list[str]:

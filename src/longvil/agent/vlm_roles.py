@@ -1,5 +1,5 @@
 """The seven roles over a vision-language model: prompts from the package files, JSON schemas,
-replies read by :mod:`longvil.agent.parse`; and the VLMs of the built-in model backends."""
+replies read by :mod:`longvil.agent.parse` (their VLM comes from :mod:`longvil.harness.models`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from longvil.agent import parse
-from longvil.agent.parse import Label, ParsedStep
 from longvil.agent.prompting import render
 from longvil.agent.registry import (
     REGISTRY,
@@ -24,6 +23,8 @@ from longvil.agent.roles import (
     CodeResult,
     CodeVerifyResult,
     Evidence,
+    Label,
+    ParsedStep,
     PlanCorrection,
     PlanFlag,
     PlanProposal,
@@ -35,11 +36,11 @@ from longvil.agent.roles import (
     TemporalResult,
     TemporalVerdict,
 )
-from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, Relation
-from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
-from longvil.vlm.cache import Cache, CachedVLM
-from longvil.vlm.providers import build_provider
+from longvil.harness.models import build_vlm as build_vlm
+from longvil.harness.models import config_cache as config_cache
+from longvil.harness.models import open_vlm as open_vlm
+from longvil.vlm.base import ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
 
 
 def _schema_action() -> dict[str, Any]:
@@ -456,33 +457,3 @@ def register_vlm_backend(name: str, registry: Registry | None = None) -> None:
 
 
 set_vlm_roles(register_vlm_backend)  # a plug-in VLM provider's name is a backend on first use
-
-
-# --------------------------------------------------------------------------------------------
-# VLM construction for the built-in model backends
-
-
-def open_vlm(
-    backend: str, config: PipelineConfig, cache: Cache | None = None, given: VLM | None = None
-) -> VLM:
-    """The VLM every method asks: ``given`` or :func:`build_vlm` from ``config.vlm``, wrapped in
-    the request cache when it is a remote (paid) model and ``cache`` is given."""
-    raw = given or build_vlm(backend, config)
-    if cache is not None and getattr(raw, "remote", False):
-        return CachedVLM(raw, cache)
-    return raw
-
-
-def config_cache(config: PipelineConfig) -> Cache | None:
-    """The request cache ``config`` asks for (``cache_dir``, else ``$LONGVIL_CACHE_DIR``), or
-    ``None`` with ``cache=False``."""
-    return Cache(config.vlm.cache_dir) if config.vlm.cache else None
-
-
-def build_vlm(backend: str, config: PipelineConfig, scripted: VLM | None = None) -> VLM:
-    """The VLM of provider ``backend`` (``openai``, ``replay``, ``scripted`` or a plug-in's; see
-    :mod:`longvil.vlm.providers`), uncached (see :class:`CachedVLM`).  ``scripted``: an
-    in-process VLM that stands for the ``scripted`` backend instead of a script file."""
-    if backend == "scripted" and scripted is not None:
-        return scripted
-    return build_provider(backend, config.vlm)

@@ -15,28 +15,31 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
 from longvil.bench.dataset import BenchSample, TaskSample
+from longvil.bench.outcomes import Reference as Reference
+from longvil.bench.outcomes import StrictOutcome as StrictOutcome
 from longvil.bench.scorers import ScoreContext, scorers_for
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
-from longvil.jsonio import JsonInputError, read_json
+from longvil.predictions import RESULT_FILE as RESULT_FILE
+from longvil.predictions import PredictionUnreadable as PredictionUnreadable
+from longvil.predictions import prediction_blocks as prediction_blocks
+from longvil.predictions import read_prediction as read_prediction
 from longvil.program.compile import actions_of_text, parse_atomic_action
 from longvil.program.dsl import join_blocks
 from longvil.world.official import OfficialScore, UpstreamUndefined, score_official
-from longvil.world.strict import StrictWorld, WorldState, state_differences
+from longvil.world.strict import StrictWorld, state_differences
 
 log = logging.getLogger(__name__)
 
 Mode = Literal["strict", "official"]
 MODES: tuple[Mode, ...] = ("strict", "official")
-
-RESULT_FILE = "Result.json"
 
 
 @dataclass
@@ -93,33 +96,6 @@ _SAMPLE_CORE = ("EMA", "SMS", "FSA")
 # Reading predictions
 
 
-class PredictionUnreadable(Exception):
-    """A ``Result.json`` that exists but cannot be used (scored ``invalid``)."""
-
-
-def read_prediction(path: Path) -> Any:
-    try:
-        return read_json(path)
-    except OSError as exc:
-        raise PredictionUnreadable(f"cannot read {RESULT_FILE}: {exc.strerror or exc}") from None
-    except JsonInputError as exc:
-        raise PredictionUnreadable(f"{RESULT_FILE}: {exc.reason}") from None
-
-
-def prediction_blocks(pred: Any) -> list[str]:
-    """The code blocks of a loaded ``Result.json`` (strict reading)."""
-    if not isinstance(pred, dict):
-        raise PredictionUnreadable(f"{RESULT_FILE} must hold a JSON object")
-    if "code" not in pred:
-        raise PredictionUnreadable(f"{RESULT_FILE} has no 'code' field")
-    code = pred["code"]
-    if isinstance(code, str):
-        return [code]
-    if not isinstance(code, list) or not all(isinstance(b, str) for b in code):
-        raise PredictionUnreadable(f"{RESULT_FILE}: 'code' must be a list of strings")
-    return code
-
-
 class AmbiguousPrediction(DatasetError):
     """A prediction folder holding more than one ``Result.json`` (several model sub-folders)."""
 
@@ -157,15 +133,6 @@ def find_prediction(pred_root: Path, sample: BenchSample, single_condition: bool
 # Strict mode
 
 
-@dataclass
-class Reference:
-    """The ground truth of one task, interpreted once."""
-
-    actions: list[Action]
-    final: WorldState | None
-    error: str | None = None
-
-
 def task_world(task: TaskSample) -> StrictWorld:
     return StrictWorld(task.object_list, task.xy(), drawer_open=task.drawer_open)
 
@@ -198,16 +165,6 @@ def common_prefix(a: Sequence[Action], b: Sequence[Action]) -> int:
             break
         n += 1
     return n
-
-
-@dataclass
-class StrictOutcome:
-    EMA: float
-    SMS: float
-    FSA: float
-    status: str
-    detail: str
-    actions: list[Action] = field(default_factory=list)
 
 
 def score_strict_blocks(task: TaskSample, blocks: Sequence[str], ref: Reference) -> StrictOutcome:
