@@ -278,21 +278,9 @@ def _oversized() -> list[str]:
     return sorted(found)
 
 
-#: over the limit after this round's splits: i-track's TrackingConfig (69 documented fields,
-#: perception/config/tracking.py); the lead makes the test strict once it is split or exempted
-KNOWN_OVERSIZED = ("longvil.perception.config.tracking",)
-
-
-@pytest.mark.xfail(strict=False, reason=f"known over the limit: {', '.join(KNOWN_OVERSIZED)}")
 def test_no_module_or_class_too_big() -> None:
     found = _oversized()
     assert not found, (
         f"over {MAX_MODULE_LINES} lines per module / {MAX_CLASS_LINES} per class:\n"
         + "\n".join(found)
     )
-
-
-def test_only_the_known_modules_are_too_big() -> None:
-    """While the size rule is not strict, at least no *new* module or class outgrows it."""
-    new = [f for f in _oversized() if not f.startswith(KNOWN_OVERSIZED)]
-    assert not new, "\n".join(new)

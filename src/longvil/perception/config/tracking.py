@@ -14,8 +14,8 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 
-class TrackingConfig(BaseModel):
-    """Thresholds of the object tracker (perception/tracking/)."""
+class _ArrivalFields(BaseModel):
+    """When an object counts as put down, and which waiting object an arrival is."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -217,6 +217,12 @@ class TrackingConfig(BaseModel):
         ),
     )
 
+
+class _RestingFields(BaseModel):
+    """When a resting object is present, touched or gone."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
     # -- resting objects: present, touched, gone -------------------------------------------
     hand_reach_m: float = Field(
         0.10,
@@ -351,6 +357,12 @@ class TrackingConfig(BaseModel):
             "√area of that object's box (such clutter stays clutter).  Commit e68221f."
         ),
     )
+
+
+class _OccluderFields(BaseModel):
+    """The occluder and clutter masks, the colour groups and the drawer."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
     # -- clutter and occluder ---------------------------------------------------------------
     clutter_refresh_s: float = Field(
@@ -566,6 +578,15 @@ class TrackingConfig(BaseModel):
             "is hidden in it, not taken.  Origin not recorded."
         ),
     )
+
+
+# The fields are declared in three themed groups, each a class of its own (a class stays under
+# 400 lines); the bases are listed last group first, so the fields keep their declared order
+# (pydantic collects them along the reversed MRO).
+class TrackingConfig(_OccluderFields, _RestingFields, _ArrivalFields):
+    """Thresholds of the object tracker (perception/tracking/)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 __all__ = ["TrackingConfig"]
