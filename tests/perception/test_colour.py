@@ -7,7 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from longvil.perception.colour import MAX_GAIN, ColourCast, estimate_cast
+from longvil.perception.colour import ColourCast, estimate_cast
+from longvil.perception.config import HandConfig
+
+MAX_GAIN = HandConfig().max_gain
 
 H, W = 120, 200
 

@@ -258,7 +258,7 @@ def analyse(
     # decoding, downscaling and the thumbnails run on a worker thread, ahead of the tracker
     frames_in = read_ahead(_kept(_frames_of(video, frames, stride), store))
     it = _with_progress(frames_in, count, show)
-    tr = track(it, list(objects), fps, count, stride, scale)
+    tr = track(it, list(objects), fps, count, stride, scale, (config or VisionConfig()).hand)
     notes = list(tr.notes)
     planned = plan_events(tr, manipulation_events(tr), notes)
     return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes, store.frames)

@@ -424,7 +424,7 @@ class VisionSelectKeyframes(_VisionRole):
     def select_keyframes(self, scene: Scene, request: KeyframeRequest) -> KeyframeSelection:
         from longvil.perception.hand_keyframes import hand_track_keyframes
 
-        return hand_track_keyframes(self.analysis(scene), scene, request)
+        return hand_track_keyframes(self.analysis(scene), scene, request, self.config.hand)
 
 
 def _register() -> None:

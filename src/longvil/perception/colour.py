@@ -18,8 +18,8 @@ left of their own tint after the correction is small against the casts it remove
 
 **Fallback.**  Where the table gives too few pixels (it is hidden, or not found), grey-world
 over the whole frame's unclipped pixels.  Either way a gain is limited to
-:data:`MAX_GAIN` (a stronger "cast" is a coloured table, not light), and a correction below
-:data:`MIN_CORRECTION` is not applied at all.
+:attr:`~longvil.perception.config.HandConfig.max_gain` (a stronger "cast" is a coloured table, not light), and a correction below
+:attr:`~longvil.perception.config.HandConfig.min_correction` is not applied at all.
 
 **Exposure** is reported as the reference's mean level (0–1); it is not corrected (the
 thresholds that depend on brightness are relative to the table's level already).
@@ -34,30 +34,10 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception.config.hand import HandConfig
+
 Image = npt.NDArray[np.uint8]
 Mask = npt.NDArray[np.bool_]
-
-#: a channel at or above this 8-bit level may be clipped and says nothing about the light
-CLIPPED_LEVEL = 250
-#: darker pixels (8-bit, channel mean) are too noisy and too shaded to measure the light by
-DARK_LEVEL = 40.0
-#: table pixels whose chromaticity (r, g, b sum to 1) lies further than this from the table's
-#: median chromaticity are objects or their shadows' colour fringes, not the table (measured on
-#: the real sample's first frame at 480 px: 99 % of its table's lit pixels lie within 0.006 of
-#: the median, its purple prism 0.13 and its red cylinder 0.24 away)
-CHROMA_OUTLIER = 0.04
-#: fewest reference pixels, as a share of the frame, for the table to be the reference (the
-#: sample's table is 95 % of its frame; half of that is lit)
-MIN_REFERENCE_SHARE = 0.02
-#: ... and never fewer than this many pixels (a thumbnail-sized frame)
-MIN_REFERENCE_PIXELS = 50
-#: largest gain (or smallest, as its inverse) on one channel: beyond it the reference is a
-#: coloured table rather than a white one under coloured light (tungsten against daylight is
-#: about ×1.5 on blue)
-MAX_GAIN = 1.6
-#: corrections whose largest gain departs from 1 by less than this are not applied (a video
-#: without a cast is analysed exactly as it was shot)
-MIN_CORRECTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -69,6 +49,8 @@ class ColourCast:
     reference_rgb: tuple[float, float, float]
     exposure: float
     pixels: int
+    #: corrections whose largest gain departs from 1 by less are not applied
+    min_correction: float = 0.0
 
     @staticmethod
     def none(source: str = "none") -> ColourCast:
@@ -76,7 +58,8 @@ class ColourCast:
 
     @property
     def applied(self) -> bool:
-        return max(abs(g - 1.0) for g in self.gains) >= MIN_CORRECTION
+        departure = max(abs(g - 1.0) for g in self.gains)
+        return departure > 0.0 and departure >= self.min_correction
 
     @property
     def cast(self) -> tuple[float, float, float]:
@@ -105,48 +88,53 @@ class ColourCast:
         }
 
 
-def _gains(ref: npt.NDArray[np.float64]) -> tuple[float, float, float]:
-    g = np.clip(float(ref.mean()) / np.maximum(ref, 1.0), 1.0 / MAX_GAIN, MAX_GAIN)
+def _gains(ref: npt.NDArray[np.float64], max_gain: float) -> tuple[float, float, float]:
+    g = np.clip(float(ref.mean()) / np.maximum(ref, 1.0), 1.0 / max_gain, max_gain)
     return (float(g[0]), float(g[1]), float(g[2]))
 
 
-def _usable(px: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-    out: npt.NDArray[np.bool_] = (px.max(axis=1) < CLIPPED_LEVEL) & (px.mean(axis=1) > DARK_LEVEL)
+def _usable(px: npt.NDArray[np.float64], config: HandConfig) -> npt.NDArray[np.bool_]:
+    out: npt.NDArray[np.bool_] = (px.max(axis=1) < config.clipped_level) & (
+        px.mean(axis=1) > config.dark_level
+    )
     return out
 
 
-def estimate_cast(rgb: Image, table: Mask | None) -> ColourCast:
+def estimate_cast(rgb: Image, table: Mask | None, config: HandConfig | None = None) -> ColourCast:
     """The cast of a hand-free frame: white patch on the table, else grey world (see the
-    module docstring)."""
+    module docstring; ``config``: the thresholds, the defaults where ``None``)."""
+    cfg = config or HandConfig()
     h, w = rgb.shape[:2]
-    need = max(MIN_REFERENCE_PIXELS, int(MIN_REFERENCE_SHARE * h * w))
+    need = max(cfg.min_reference_px, int(cfg.min_reference_share * h * w))
     if table is not None and table.any():
         px = rgb[table].astype(np.float64)
-        px = px[_usable(px)]
+        px = px[_usable(px, cfg)]
         if len(px) >= need:
             lum = px.mean(axis=1)
             px = px[lum >= np.median(lum)]
             chroma = px / np.maximum(px.sum(axis=1, keepdims=True), 1.0)
             centre = np.median(chroma, axis=0)
-            px = px[np.abs(chroma - centre).max(axis=1) <= CHROMA_OUTLIER]
+            px = px[np.abs(chroma - centre).max(axis=1) <= cfg.chroma_outlier]
             if len(px) >= need // 2:  # half: the brighter half was kept
                 ref = np.median(px, axis=0)
                 return ColourCast(
-                    _gains(ref),
+                    _gains(ref, cfg.max_gain),
                     "table (white patch)",
                     (float(ref[0]), float(ref[1]), float(ref[2])),
                     float(ref.mean()) / 255.0,
                     len(px),
+                    cfg.min_correction,
                 )
     px = rgb.reshape(-1, 3).astype(np.float64)
-    px = px[_usable(px)]
+    px = px[_usable(px, cfg)]
     if len(px) < need:
         return ColourCast.none("no usable reference (too dark or clipped)")
     ref = px.mean(axis=0)
     return ColourCast(
-        _gains(ref),
+        _gains(ref, cfg.max_gain),
         "grey world",
         (float(ref[0]), float(ref[1]), float(ref[2])),
         float(ref.mean()) / 255.0,
         len(px),
+        cfg.min_correction,
     )

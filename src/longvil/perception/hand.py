@@ -16,22 +16,32 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception.config.hand import HandConfig
+
 Tips = npt.NDArray[np.float64]
 
-#: the hand stands still while its lowest point stays within this share of the frame's long side
-#: of where it stands
-STOP_RADIUS = 0.025
-#: the hand's pull (push) of the drawer's tray is a move this close to the tray's travel (share)
-PULL_TOLERANCE = 0.4
+#: the default stop radius (:attr:`HandConfig.stop_radius_share`), for callers that are not
+#: given the configuration yet
+STOP_RADIUS = HandConfig().stop_radius_share
 
 
 def _step(frames: Sequence[int]) -> int:
     return max(1, frames[1] - frames[0]) if len(frames) > 1 else 1
 
 
-def dwells(tips: Tips, frames: Sequence[int], fps: float, min_gap_s: float = 0.25) -> list[int]:
-    """Analysed-frame indices where the hand stood still: minima of its smoothed speed, below
-    the speed's 40th percentile, while it is in view, at least ``min_gap_s`` apart."""
+def dwells(
+    tips: Tips,
+    frames: Sequence[int],
+    fps: float,
+    min_gap_s: float | None = None,
+    config: HandConfig | None = None,
+) -> list[int]:
+    """Analysed-frame indices where the hand stood still: minima of its speed smoothed over
+    :attr:`~HandConfig.dwell_sigma_s`, below the speed's
+    :attr:`~HandConfig.dwell_speed_percentile`, while it is in view, at least ``min_gap_s``
+    apart (:attr:`~HandConfig.dwell_min_gap_s` where ``None``)."""
+    cfg = config or HandConfig()
+    gap_s = cfg.dwell_min_gap_s if min_gap_s is None else min_gap_s
     n = len(tips)
     if n < 3:
         return []
@@ -42,11 +52,11 @@ def dwells(tips: Tips, frames: Sequence[int], fps: float, min_gap_s: float = 0.2
         return []
     step = _step(frames)
     speed = np.r_[0.0, np.hypot(np.diff(fx), np.diff(fy))]
-    sm = smooth(speed, max(1.0, 0.1 * fps / step))
+    sm = smooth(speed, max(1.0, cfg.dwell_sigma_s * fps / step))
     seen = ~np.isnan(tips[:, 0])
     out: list[int] = []
-    gap = max(1, round(min_gap_s * fps / step))
-    low = np.percentile(sm[seen], 40)
+    gap = max(1, round(gap_s * fps / step))
+    low = np.percentile(sm[seen], cfg.dwell_speed_percentile)
     for i in range(1, n - 1):
         if not seen[i]:
             continue
@@ -60,11 +70,17 @@ def dwells(tips: Tips, frames: Sequence[int], fps: float, min_gap_s: float = 0.2
 
 
 def stops(
-    tips: Tips, frames: Sequence[int], fps: float, long_side: int, min_s: float
+    tips: Tips,
+    frames: Sequence[int],
+    fps: float,
+    long_side: int,
+    min_s: float,
+    config: HandConfig | None = None,
 ) -> list[tuple[int, int]]:
     """Runs of analysed frames (first, last index), at least ``min_s`` seconds long, where the
-    hand was in view and its lowest point stayed within :data:`STOP_RADIUS` of their mean."""
-    radius = STOP_RADIUS * long_side
+    hand was in view and its lowest point stayed within
+    :attr:`~HandConfig.stop_radius_share` of the long side of their mean."""
+    radius = (config or HandConfig()).stop_radius_share * long_side
     out: list[tuple[int, int]] = []
     i, n = 0, len(tips)
     while i < n:
@@ -92,11 +108,13 @@ def tray_pull(
     travel_px: float,
     start: int,
     end: int,
+    config: HandConfig | None = None,
 ) -> tuple[int, int] | None:
     """When the hand opened (closed) the drawer between video frames ``start`` and ``end``: the
     first two consecutive dwells over the drawer's ``columns`` (x range), the second nearer the
-    camera (further from it) by the tray's travel, within :data:`PULL_TOLERANCE`.  Returns their
-    video frames, or None when the hand shows no such pull."""
+    camera (further from it) by the tray's travel, within :attr:`~HandConfig.pull_tolerance`.
+    Returns their video frames, or None when the hand shows no such pull."""
+    tolerance = (config or HandConfig()).pull_tolerance
     if travel_px <= 0:
         return None
     x0, x1 = columns
@@ -106,6 +124,6 @@ def tray_pull(
         (xa, ya), (xb, yb) = tips[a], tips[b]
         if not (x0 <= xa <= x1 and x0 <= xb <= x1):
             continue
-        if abs(sign * (yb - ya) - travel_px) <= PULL_TOLERANCE * travel_px:
+        if abs(sign * (yb - ya) - travel_px) <= tolerance * travel_px:
             return frames[a], frames[b]
     return None

@@ -27,29 +27,33 @@ from longvil.agent.frames import Keyframes
 from longvil.agent.roles import Evidence, KeyframeRequest, KeyframeSelection, Scene
 from longvil.perception import hand
 from longvil.perception.analysis import THUMBNAIL_MAX_SIDE, SceneAnalysis
+from longvil.perception.config.hand import HandConfig
 
 #: ``Keyframes.source`` of keyframes from the hand track
 SOURCE = "vision:hand-track"
-#: the smoothing of the hand's speed in :func:`longvil.perception.hand.dwells` (seconds)
-DWELL_SIGMA_S = 0.1
 
 
 def hand_track_keyframes(
-    a: SceneAnalysis, scene: Scene, request: KeyframeRequest
+    a: SceneAnalysis,
+    scene: Scene,
+    request: KeyframeRequest,
+    config: HandConfig | None = None,
 ) -> KeyframeSelection:
-    """The keyframes of ``a``'s hand track (see the module docstring)."""
+    """The keyframes of ``a``'s hand track (see the module docstring; ``config``: the
+    thresholds, the defaults where ``None``)."""
     from longvil.video.keyframes import KeyframeParams, complete_paper
 
+    cfg = config or HandConfig()
     tr = a.tracking
     n = max(1, int(tr.frame_count))
     fps = float(tr.fps)
-    dwell_idx = hand.dwells(tr.hand_tip, tr.frames, fps)
+    dwell_idx = hand.dwells(tr.hand_tip, tr.frames, fps, config=cfg)
     dwell_frames = sorted({int(tr.frames[i]) for i in dwell_idx})
     initial = sorted({0, n - 1, *(f for f in dwell_frames if 0 <= f < n)})
     seen = np.flatnonzero(~np.isnan(tr.hand_tip[:, 0]))
     hand_frames = [int(tr.frames[i]) for i in seen]
     params = KeyframeParams(
-        smoothing_sigma_s=DWELL_SIGMA_S,
+        smoothing_sigma_s=cfg.dwell_sigma_s,
         completion="paper" if request.completion else "none",
         delta_frames=request.delta_frames,
         condition=request.condition,
@@ -97,7 +101,7 @@ def hand_track_keyframes(
         def write(out_dir: Path) -> dict[str, Path]:
             from longvil.video.keyframes import write_keyframe_outputs
 
-            result = keyframe_result(a, kf, dwell_frames, params, delta)
+            result = keyframe_result(a, kf, dwell_frames, params, delta, cfg)
             result.thumbnails = dict(images)
             return write_keyframe_outputs(result, video, out_dir)
 
@@ -145,6 +149,7 @@ def keyframe_result(
     dwell_frames: list[int],
     params: Any,
     delta: int | None,
+    config: HandConfig | None = None,
 ) -> Any:
     """A :class:`~longvil.video.keyframes.KeyframeResult` of the hand track (for
     ``keyframes.json``, the speed plot and the contact sheet)."""
@@ -170,7 +175,7 @@ def keyframe_result(
     raw = hand_speed(pos)
     filled = fill_gaps(raw)
     sm = (
-        smooth(filled, DWELL_SIGMA_S * float(tr.fps))
+        smooth(filled, (config or HandConfig()).dwell_sigma_s * float(tr.fps))
         if filled is not None
         else np.full(len(raw), math.nan)
     )

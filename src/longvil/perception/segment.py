@@ -9,19 +9,11 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception.config.hand import HandConfig
 from longvil.perception.objects import Appearance, hue_distance
 
 Mask = npt.NDArray[np.bool_]
 Image = npt.NDArray[np.uint8]
-
-#: Skin in OpenCV HSV: an orange hue of moderate saturation (saturated oranges — a carrot, an
-#: orange cube, a walnut-stained drawer — lie above the saturation ceiling).
-SKIN_HUE = (0.0, 24.0)
-SKIN_SAT = (35.0, 175.0)
-SKIN_VAL_MIN = 70.0
-#: A sleeve: dark and unsaturated.
-SLEEVE_VAL_MAX = 70.0
-SLEEVE_SAT_MAX = 70.0
 
 
 def downscale(rgb: Image, max_side: int) -> Image:
@@ -38,20 +30,26 @@ def to_hsv(rgb: Image) -> Image:
     return np.asarray(out, dtype=np.uint8)
 
 
-def skin_mask(hsv: Image) -> Mask:
+def skin_mask(hsv: Image, config: HandConfig | None = None) -> Mask:
+    """The skin prior: an orange hue of moderate saturation (saturated oranges — a carrot, an
+    orange cube, a walnut-stained drawer — lie above its saturation ceiling).  The adaptive
+    hand model (:mod:`longvil.perception.hand_model`) starts from it."""
+    c = config or HandConfig()
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     m: Mask = (
-        (h >= SKIN_HUE[0])
-        & (h <= SKIN_HUE[1])
-        & (s >= SKIN_SAT[0])
-        & (s <= SKIN_SAT[1])
-        & (v >= SKIN_VAL_MIN)
+        (h >= c.skin_hue_min)
+        & (h <= c.skin_hue_max)
+        & (s >= c.skin_sat_min)
+        & (s <= c.skin_sat_max)
+        & (v >= c.skin_val_min)
     )
     return m
 
 
-def sleeve_mask(hsv: Image) -> Mask:
-    m: Mask = (hsv[..., 2] <= SLEEVE_VAL_MAX) & (hsv[..., 1] <= SLEEVE_SAT_MAX)
+def sleeve_mask(hsv: Image, config: HandConfig | None = None) -> Mask:
+    """A sleeve: dark and unsaturated."""
+    c = config or HandConfig()
+    m: Mask = (hsv[..., 2] <= c.sleeve_val_max) & (hsv[..., 1] <= c.sleeve_sat_max)
     return m
 
 
@@ -106,29 +104,60 @@ def components_touching(mask: Mask, seed: Mask) -> Mask:
 
 @dataclass(frozen=True)
 class OccluderParams:
+    """The occluder's sizes for one analysed frame size (pixels) and the thresholds."""
+
     min_skin_area: int
     dilate_px: int
+    config: HandConfig = HandConfig()
+
+    @staticmethod
+    def for_frame(height: int, width: int, config: HandConfig | None = None) -> OccluderParams:
+        c = config or HandConfig()
+        return OccluderParams(
+            max(c.min_hand_area_px, (height * width) // c.min_hand_area_divisor),
+            max(c.occluder_dilate_min_px, round(width / c.occluder_dilate_divisor)),
+            c,
+        )
+
+
+@dataclass(frozen=True)
+class OccluderParts:
+    """The occluder of one frame: its skin part (large components), the skin with the sleeve
+    connected to it (``core``), and the core dilated (``region``)."""
+
+    skin: Mask
+    core: Mask
+    region: Mask
+
+
+def occluder_parts(
+    hsv: Image, skin: Mask, background_skin: Mask, background_dark: Mask, params: OccluderParams
+) -> OccluderParts:
+    """The hand-and-arm region from a frame's ``skin`` mask (the hand model's verdict).
+
+    Skin pixels that were not skin-coloured in the hand-free background form the hand and
+    forearm (large components only); dark unsaturated pixels connected to them (a sleeve) join
+    them.  The region is dilated by ``dilate_px`` so that what touches it counts as touched."""
+    c = params.config
+    skin = open_mask(skin & ~background_skin, c.skin_open_px)
+    skin = large_components(skin, params.min_skin_area)
+    if not skin.any():
+        return OccluderParts(skin, skin, skin)
+    dark = sleeve_mask(hsv, c) & ~background_dark
+    near = dilate(skin, c.sleeve_reach_px)
+    sleeve = components_touching(open_mask(dark, c.skin_open_px), near)
+    core = skin | sleeve
+    return OccluderParts(skin, core, dilate(core, params.dilate_px))
 
 
 def occluder_mask(
     hsv: Image, background_skin: Mask, background_dark: Mask, params: OccluderParams
 ) -> tuple[Mask, Mask]:
-    """The hand-and-arm region and its undilated core.
-
-    Skin-coloured pixels that were not skin-coloured in the hand-free background form the hand
-    and forearm (large components only); dark unsaturated pixels connected to them (a sleeve) join
-    them.  The region is dilated by ``dilate_px`` so that what touches it counts as touched."""
-    skin = skin_mask(hsv) & ~background_skin
-    skin = open_mask(skin, 1)
-    skin = large_components(skin, params.min_skin_area)
-    if not skin.any():
-        empty = np.zeros_like(skin)
-        return empty, empty
-    dark = sleeve_mask(hsv) & ~background_dark
-    near = dilate(skin, 3)
-    sleeve = components_touching(open_mask(dark, 1), near)
-    core = skin | sleeve
-    return dilate(core, params.dilate_px), core
+    """The hand-and-arm region and its undilated core, judged by the skin prior alone (see
+    :func:`occluder_parts`; the tracker uses the adaptive
+    :class:`~longvil.perception.hand_model.Occluder`)."""
+    p = occluder_parts(hsv, skin_mask(hsv, params.config), background_skin, background_dark, params)
+    return p.region, p.core
 
 
 def color_mask(hsv: Image, app: Appearance) -> Mask:

@@ -28,21 +28,19 @@ import numpy.typing as npt
 
 from longvil.perception import hand
 from longvil.perception.colour import ColourCast, estimate_cast
+from longvil.perception.config.hand import HandConfig
 from longvil.perception.detect import Detection, detect_objects
+from longvil.perception.hand_model import Occluder
 from longvil.perception.objects import Appearance, appearances_for, hue_distance, learn
 from longvil.perception.segment import (
     Blob,
     Image,
     Mask,
-    OccluderParams,
     blob_of,
     blobs,
     components_touching,
     dilate,
-    occluder_mask,
     open_mask,
-    skin_mask,
-    sleeve_mask,
     to_hsv,
 )
 from longvil.perception.table import TablePlane, estimate_table_plane, table_region
@@ -198,6 +196,8 @@ class Tracking:
     init_frame: int
     notes: list[str]
     colour: ColourCast = field(default_factory=ColourCast.none)
+    #: what the hand model learned (:meth:`longvil.perception.hand_model.Occluder.describe`)
+    hand_model: dict[str, Any] = field(default_factory=dict)
 
     def index(self, frame: int) -> int:
         """Index of the analysed frame nearest to ``frame``."""
@@ -243,6 +243,7 @@ class Tracking:
             "init_frame": self.init_frame,
             "table": self.plane.describe(),
             "colour_cast": self.colour.describe(),
+            "hand_model": dict(self.hand_model),
             "appearances": {n: a.describe() for n, a in self.appearances.items()},
             "drawer_open_at_start": self.drawer_open_at_start,
             "notes": list(self.notes),
@@ -379,7 +380,9 @@ class Tracker:
         frame_count: int,
         stride: int,
         scale: float,
+        hand_config: HandConfig | None = None,
     ) -> None:
+        self.hand_config = hand_config or HandConfig()
         self.objects = list(object_list)
         self.fps = fps
         self.frame_count = frame_count
@@ -419,19 +422,12 @@ class Tracker:
     def _start(self, frame: int, rgb: Image, hsv: Image) -> None:
         h, w = hsv.shape[:2]
         self.shape = (h, w)
-        self.params = TrackerParams(
-            self.fps, self.stride, max(60, (h * w) // 500), max(2, round(w / 120))
-        )
+        self.occluder = Occluder.start(rgb, hsv, self.fps, self.hand_config)
+        op = self.occluder.params
+        self.params = TrackerParams(self.fps, self.stride, op.min_skin_area, op.dilate_px)
         plane, table = estimate_table_plane(rgb)
         self.table_val = float(np.median(hsv[..., 2][table])) if table.any() else 180.0
-        self.bg_skin = dilate(skin_mask(hsv), 2)
-        self.bg_dark = dilate(sleeve_mask(hsv), 2)
-        occ, _ = occluder_mask(
-            hsv,
-            self.bg_skin,
-            self.bg_dark,
-            OccluderParams(self.params.min_skin_area, self.params.dilate_px),
-        )
+        occ = self.occluder.parts(hsv).region
         dets, obj_scale, notes = detect_objects(hsv, self.apps, plane, table, occ)
         self.notes += notes
         self.obj_scale = obj_scale
@@ -443,6 +439,10 @@ class Tracker:
             if d is not None:
                 pix = hsv[d.blob.y0 : d.blob.y1, d.blob.x0 : d.blob.x1][d.blob.mask]
                 self.apps[name] = learn(a, pix, float(d.blob.area))
+        self.occluder.add_objects(
+            hsv,
+            [d.blob.full_mask(self.shape) for n, d in dets.items() if self.apps[n].hue is not None],
+        )
         self.groups = _groups(self.apps)
         self.group_list = list(self.groups.values())
         self._gindex = {g.key: i for i, g in enumerate(self.group_list)}
@@ -499,17 +499,13 @@ class Tracker:
         if not self.started:
             # the video's colour cast, from the table of the first (hand-free) frame: every
             # colour from here on is judged with it removed
-            self.colour = estimate_cast(rgb, table_region(rgb))
+            self.colour = estimate_cast(rgb, table_region(rgb), self.hand_config)
         rgb = self.colour.apply(rgb)
         hsv = to_hsv(rgb)
         if not self.started:
             self._start(frame, rgb, hsv)
-        occ, core = occluder_mask(
-            hsv,
-            self.bg_skin,
-            self.bg_dark,
-            OccluderParams(self.params.min_skin_area, self.params.dilate_px),
-        )
+        parts = self.occluder.observe(frame, rgb, hsv)
+        occ, core = parts.region, parts.core
         lab = label_map(hsv, self.group_list)
         lab[core] = -1
         self.frames.append(frame)
@@ -1092,6 +1088,7 @@ class Tracker:
             self.init_frame,
             list(self.notes),
             self.colour,
+            self.occluder.describe() if self.started else {},
         )
         tr.drawer_events = timed_by_hand(tr)
         return tr
@@ -1169,9 +1166,11 @@ def track(
     frame_count: int,
     stride: int,
     scale: float,
+    hand_config: HandConfig | None = None,
 ) -> Tracking:
-    """Track ``object_list`` through ``(video frame, analysed RGB frame)`` pairs, in order."""
-    tracker = Tracker(object_list, fps, frame_count, stride, scale)
+    """Track ``object_list`` through ``(video frame, analysed RGB frame)`` pairs, in order
+    (``hand_config``: the hand model's thresholds, the defaults where ``None``)."""
+    tracker = Tracker(object_list, fps, frame_count, stride, scale, hand_config)
     for idx, rgb in frames:
         tracker.feed(idx, rgb)
     return tracker.finish()
