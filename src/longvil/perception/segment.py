@@ -3,7 +3,7 @@ objects, white objects against the table, and connected blobs with their shape m
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -108,7 +108,7 @@ class OccluderParams:
 
     min_skin_area: int
     dilate_px: int
-    config: HandConfig = HandConfig()
+    config: HandConfig = field(default_factory=HandConfig)
 
     @staticmethod
     def for_frame(height: int, width: int, config: HandConfig | None = None) -> OccluderParams:
