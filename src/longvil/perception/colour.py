@@ -73,17 +73,18 @@ class ColourCast:
             return rgb
         levels = np.arange(256, dtype=np.float32)
         lut = np.stack([np.clip(levels * g, 0, 255) for g in self.gains], axis=1)
-        out = cv2.LUT(np.ascontiguousarray(rgb), lut.astype(np.uint8).reshape(1, 256, 3))
+        table = lut.astype(np.uint8).reshape(1, 256, 3)  # literal: RGB
+        out = cv2.LUT(np.ascontiguousarray(rgb), table)
         return np.asarray(out, dtype=np.uint8)
 
     def describe(self) -> dict[str, Any]:
         return {
             "source": self.source,
-            "cast_rgb": [round(c, 3) for c in self.cast],
-            "correction_gains": [round(g, 3) for g in self.gains],
+            "cast_rgb": [round(c, 3) for c in self.cast],  # literal: digits
+            "correction_gains": [round(g, 3) for g in self.gains],  # literal: digits
             "applied": self.applied,
             "reference_rgb": [round(c, 1) for c in self.reference_rgb],
-            "exposure": round(self.exposure, 3),
+            "exposure": round(self.exposure, 3),  # literal: digits
             "reference_pixels": self.pixels,
         }
 
@@ -125,7 +126,7 @@ def estimate_cast(rgb: Image, table: Mask | None, config: HandConfig | None = No
                     len(px),
                     cfg.min_correction,
                 )
-    px = rgb.reshape(-1, 3).astype(np.float64)
+    px = rgb.reshape(-1, 3).astype(np.float64)  # literal: RGB
     px = px[_usable(px, cfg)]
     if len(px) < need:
         return ColourCast.none("no usable reference (too dark or clipped)")

@@ -43,7 +43,7 @@ def dwells(
     cfg = config or HandConfig()
     gap_s = cfg.dwell_min_gap_s if min_gap_s is None else min_gap_s
     n = len(tips)
-    if n < 3:
+    if n < 3:  # literal: a minimum needs a neighbour on each side
         return []
     from longvil.video.keyframes import fill_gaps, smooth
 

@@ -48,7 +48,7 @@ from longvil.perception.segment import (
 )
 
 #: OpenCV's 8-bit hue and saturation ranges (hue 0–179, saturation 0–255)
-HUE_LEVELS = 180
+HUE_LEVELS = 180  # literal: OpenCV 8-bit hue range
 SAT_LEVELS = 256
 Table = npt.NDArray[np.float32]
 

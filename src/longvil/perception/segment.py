@@ -83,7 +83,10 @@ def large_components(mask: Mask, min_area: int) -> Mask:
     """Components of ``mask`` with at least ``min_area`` pixels."""
     if not mask.any():
         return mask
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8),
+        connectivity=8,  # literal: 8-connectivity
+    )
     keep = np.zeros(n, dtype=bool)
     keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area
     out: Mask = keep[lab]
@@ -94,7 +97,7 @@ def components_touching(mask: Mask, seed: Mask) -> Mask:
     """Components of ``mask`` that overlap ``seed``."""
     if not mask.any() or not seed.any():
         return np.zeros_like(mask)
-    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)  # literal: 8-conn.
     hit = np.unique(lab[seed & mask])
     keep = np.zeros(n, dtype=bool)
     keep[hit[hit > 0]] = True
@@ -232,13 +235,13 @@ def blob_of(mask: Mask, x0: int = 0, y0: int = 0) -> Blob | None:
     area = len(xs)
     cx, cy = float(xs.mean()), float(ys.mean())
     elong, angle = 1.0, 0.0
-    if area >= 5:
+    if area >= 5:  # literal: a covariance needs a few points (measurement, not a rule)
         cov = np.cov(np.stack([xs, ys]).astype(np.float64))
         ev, evec = np.linalg.eigh(cov)
-        elong = float(np.sqrt(max(ev[1], 1e-6) / max(ev[0], 0.25)))
-        angle = float(np.degrees(np.arctan2(evec[1, 1], evec[0, 1])) % 180.0)
+        elong = float(np.sqrt(max(ev[1], 1e-6) / max(ev[0], 0.25)))  # literal: guards
+        angle = float(np.degrees(np.arctan2(evec[1, 1], evec[0, 1])) % 180.0)  # literal: 180°
     solidity = 1.0
-    if area >= 8:
+    if area >= 8:  # literal: a hull needs a few points (measurement, not a rule)
         pts = np.stack([xs, ys], axis=1).astype(np.int32)
         hull = cv2.convexHull(pts)
         ha = float(cv2.contourArea(hull)) + 0.5 * float(cv2.arcLength(hull, True)) + 1.0
@@ -261,13 +264,16 @@ def blobs(mask: Mask, min_area: int) -> list[Blob]:
     """Connected components of ``mask`` of at least ``min_area`` pixels, measured."""
     if not mask.any():
         return []
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8),
+        connectivity=8,  # literal: 8-connectivity
+    )
     out: list[Blob] = []
     for i in range(1, n):
         area = int(stats[i, cv2.CC_STAT_AREA])
         if area < min_area:
             continue
-        x, y, w, h = (int(t) for t in stats[i, :4])
+        x, y, w, h = (int(t) for t in stats[i, :4])  # literal: the box columns
         b = blob_of(lab[y : y + h, x : x + w] == i, x, y)
         if b is not None:
             out.append(b)
