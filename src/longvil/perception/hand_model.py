@@ -183,6 +183,7 @@ class Occluder:
     model: HandModel
     learning: bool = True
     object_px: npt.NDArray[np.uint8] | None = None
+    _prior: HandModel = field(default_factory=HandModel.prior)
     _samples: list[npt.NDArray[np.uint8]] = field(default_factory=list)
     _frames: list[int] = field(default_factory=list)
 
@@ -198,6 +199,7 @@ class Occluder:
             fps,
             HandModel.prior(c),
             learning=c.adapt,
+            _prior=HandModel.prior(c),
         )
 
     @property
@@ -213,8 +215,14 @@ class Occluder:
             self.object_px = np.concatenate(px).astype(np.uint8)
 
     def parts(self, hsv: Image) -> OccluderParts:
+        learned = self.model.source != "prior"
         return occluder_parts(
-            hsv, self.model.mask(hsv), self.background_skin, self.background_dark, self.params
+            hsv,
+            self._prior.mask(hsv) if learned else self.model.mask(hsv),
+            self.background_skin,
+            self.background_dark,
+            self.params,
+            self.model.mask(hsv) if learned else None,
         )
 
     def observe(self, frame: int, rgb: Image, hsv: Image) -> OccluderParts:

@@ -133,17 +133,45 @@ class OccluderParts:
     region: Mask
 
 
+def hand_components(skin: Mask, hand: Mask, min_area: int, min_share: float) -> Mask:
+    """Components of ``skin`` with at least ``min_area`` pixels, at least ``min_share`` of them
+    in ``hand`` (the learned hand colour)."""
+    if not skin.any():
+        return skin
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(
+        skin.astype(np.uint8),
+        connectivity=8,  # literal: 8-connectivity
+    )
+    area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
+    in_hand = np.bincount(lab[hand & skin], minlength=n).astype(np.float64)
+    keep = (area >= min_area) & (in_hand >= min_share * area)
+    keep[0] = False
+    out: Mask = keep[lab]
+    return out
+
+
 def occluder_parts(
-    hsv: Image, skin: Mask, background_skin: Mask, background_dark: Mask, params: OccluderParams
+    hsv: Image,
+    skin: Mask,
+    background_skin: Mask,
+    background_dark: Mask,
+    params: OccluderParams,
+    hand: Mask | None = None,
 ) -> OccluderParts:
-    """The hand-and-arm region from a frame's ``skin`` mask (the hand model's verdict).
+    """The hand-and-arm region from a frame's ``skin`` mask (the skin prior's verdict) and,
+    where the hand model is learned, ``hand`` (its verdict).
 
     Skin pixels that were not skin-coloured in the hand-free background form the hand and
-    forearm (large components only); dark unsaturated pixels connected to them (a sleeve) join
-    them.  The region is dilated by ``dilate_px`` so that what touches it counts as touched."""
+    forearm (large components only — and with ``hand``, only components mostly of the learned
+    hand colour: an orange object apart from the hand is no hand); dark unsaturated pixels
+    connected to them (a sleeve) join them.  The region is dilated by ``dilate_px`` so that what
+    touches it counts as touched."""
     c = params.config
     skin = open_mask(skin & ~background_skin, c.skin_open_px)
-    skin = large_components(skin, params.min_skin_area)
+    if hand is None:
+        skin = large_components(skin, params.min_skin_area)
+    else:
+        skin = hand_components(skin, hand, params.min_skin_area, c.min_hand_colour_share)
     if not skin.any():
         return OccluderParts(skin, skin, skin)
     dark = sleeve_mask(hsv, c) & ~background_dark

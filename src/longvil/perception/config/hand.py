@@ -169,6 +169,16 @@ class HandConfig(BaseModel):
         description="The learned region is grown by this many bins in hue and saturation "
         "(shading and highlights not seen in the learned frames; 4 hue and 16 saturation units).",
     )
+    min_hand_colour_share: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="Once the hand's colour is learned, a skin-coloured component (of the skin "
+        "prior) is hand only when at least this share of its pixels has the learned hand colour: "
+        "the hand's own shading stays hand as before, an orange object apart from it is none "
+        "(tests/perception/test_hand_model.py; the rendered put-down-under-the-hand regression "
+        "needs the hand's shaded rim kept).",
+    )
     object_ratio: float = Field(
         1.0,
         gt=0,
