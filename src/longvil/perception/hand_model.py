@@ -184,6 +184,7 @@ class Occluder:
     learning: bool = True
     object_px: npt.NDArray[np.uint8] | None = None
     _prior: HandModel = field(default_factory=HandModel.prior)
+    _both: Table | None = None
     _samples: list[npt.NDArray[np.uint8]] = field(default_factory=list)
     _frames: list[int] = field(default_factory=list)
 
@@ -215,14 +216,27 @@ class Occluder:
             self.object_px = np.concatenate(px).astype(np.uint8)
 
     def parts(self, hsv: Image) -> OccluderParts:
-        learned = self.model.source != "prior"
+        if self.model.source == "prior":
+            skin, hand = self.model.mask(hsv), None
+        else:
+            # one lookup for both verdicts: 255 the learned hand colour, 1 the prior's only
+            if self._both is None:
+                self._both = np.where(
+                    self.model.table > 0, 255.0, np.where(self._prior.table > 0, 1.0, 0.0)
+                ).astype(np.float32)
+            bp = np.asarray(
+                cv2.calcBackProject(
+                    [np.ascontiguousarray(hsv)],
+                    [0, 1],
+                    self._both,
+                    [0, HUE_LEVELS, 0, SAT_LEVELS],
+                    1,
+                )
+            )
+            bright = hsv[..., 2] >= self.model.val_min
+            skin, hand = (bp > 0) & bright, bp == 255
         return occluder_parts(
-            hsv,
-            self._prior.mask(hsv) if learned else self.model.mask(hsv),
-            self.background_skin,
-            self.background_dark,
-            self.params,
-            self.model.mask(hsv) if learned else None,
+            hsv, skin, self.background_skin, self.background_dark, self.params, hand
         )
 
     def observe(self, frame: int, rgb: Image, hsv: Image) -> OccluderParts:
