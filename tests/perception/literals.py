@@ -1,69 +1,66 @@
-"""The numeric literals of a source file, for tests that keep tuned numbers out of the code.
-
-Every tuned threshold of the vision backend lives in :class:`~longvil.perception.config.VisionConfig`;
-a test lists the numbers written in a module's code with :func:`numeric_literals` and fails on
-any outside an allowed set of arithmetic constants (zero, one, two, a half, minus one, the 8-bit
-range).  ``True``/``False`` are not numbers here; a negative number counts as one literal
-(``-1``, not ``1``).  A line that must keep another number (a format width, an array's shape
-that is no threshold) says so with a trailing ``# literal: <why>`` comment and is skipped.
-
-    from tests.perception.literals import numeric_literals
-    assert numeric_literals(Path("src/longvil/perception/segment.py")) == []
-"""
+"""Numeric literals in Python source that are not arithmetic: what a threshold written inline
+looks like to ``ast`` (shared by the no-inline-thresholds tests of the perception modules)."""
 
 from __future__ import annotations
 
 import ast
-import io
-import tokenize
-from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
-#: numbers that are arithmetic, not thresholds: zero, one, two, halves, minus one, 8-bit range
-ARITHMETIC: frozenset[float] = frozenset({0, 1, 2, -1, 0.5, 255, 256})
-#: the comment that exempts its line (followed by the reason)
-PRAGMA = "# literal:"
+#: Numbers that are arithmetic, not tuning: zero, one, halves and doubles, 8-bit scaling (255)
+#: and OpenCV's hue circle (180, and its half).
+ARITHMETIC: frozenset[float] = frozenset({0, 1, 2, -1, 0.5, 255, 180, 90})
+#: Calls whose numeric arguments are never thresholds: rounding digits of a record, array shapes.
+_SHAPE_CALLS = frozenset({"round", "reshape", "range"})
 
 
-def _exempt_lines(source: str) -> set[int]:
-    lines: set[int] = set()
-    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
-        if tok.type == tokenize.COMMENT and tok.string.startswith(PRAGMA):
-            lines.add(tok.start[0])
-    return lines
+@dataclass(frozen=True)
+class Literal:
+    path: str
+    line: int
+    value: float
+    source: str
+
+    def __str__(self) -> str:
+        return f"{self.path}:{self.line}: {self.value!r} in {self.source.strip()!r}"
 
 
-def _number(node: ast.AST) -> float | None:
-    value = node.value if isinstance(node, ast.Constant) else None
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        return value
-    return None
-
-
-def numeric_literals(path: Path, allowed: Iterable[float] = ARITHMETIC) -> list[tuple[int, float]]:
-    """``(line, value)`` of every numeric literal in ``path``'s code that is not in ``allowed``
-    (default :data:`ARITHMETIC`) and not on a line marked :data:`PRAGMA`."""
-    source = path.read_text(encoding="utf-8")
-    tree = ast.parse(source, filename=str(path))
-    ok = frozenset(allowed)
-    exempt = _exempt_lines(source)
-    negated: set[int] = set()
-    out: list[tuple[int, float]] = []
+def _exempt_nodes(tree: ast.AST, guards: frozenset[str]) -> set[int]:
+    """Ids of the constant nodes that are indices, shape or rounding arguments, or the value of
+    a named numerical guard (``_EPS = 1e-6``)."""
+    out: set[int] = set()
     for node in ast.walk(tree):
-        value: float | None = None
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
-            inner = _number(node.operand)
-            if inner is not None:
-                negated.add(id(node.operand))
-                value = -inner
-        elif id(node) not in negated:
-            value = _number(node)
-        if value is None or value in ok:
-            continue
-        line = getattr(node, "lineno", 0)
-        if line not in exempt:
-            out.append((line, value))
-    return sorted(out)
+        parts: list[ast.AST] = []
+        if isinstance(node, ast.Subscript):
+            parts = [node.slice]
+        elif isinstance(node, ast.Call):
+            fn = node.func
+            name = fn.id if isinstance(fn, ast.Name) else getattr(fn, "attr", "")
+            if name in _SHAPE_CALLS:
+                parts = [*node.args[1:]] if name == "round" else [*node.args]
+        elif isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            if any(isinstance(t, ast.Name) and t.id in guards for t in targets):
+                parts = [node.value] if node.value is not None else []
+        for part in parts:
+            out.update(id(n) for n in ast.walk(part))
+    return out
 
 
-__all__ = ["ARITHMETIC", "PRAGMA", "numeric_literals"]
+def inline_numbers(path: Path, guards: frozenset[str] = frozenset()) -> list[Literal]:
+    """Every int or float literal of ``path`` that is not :data:`ARITHMETIC`, an index, a shape
+    or rounding argument, or the value of one of the named ``guards``."""
+    text = path.read_text(encoding="utf-8")
+    tree = ast.parse(text)
+    lines = text.splitlines()
+    exempt = _exempt_nodes(tree, guards)
+    found = []
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Constant)
+            and type(node.value) in (int, float)
+            and id(node) not in exempt
+            and node.value not in ARITHMETIC
+        ):
+            found.append(Literal(path.name, node.lineno, node.value, lines[node.lineno - 1]))
+    return sorted(found, key=lambda x: x.line)

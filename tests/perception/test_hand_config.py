@@ -14,10 +14,24 @@ from longvil.perception.colour import estimate_cast
 from longvil.perception.config import HandConfig, VisionConfig
 from longvil.perception.hand_model import Occluder
 from longvil.perception.segment import OccluderParams, skin_mask, to_hsv
-from tests.perception.literals import numeric_literals
+from tests.perception.literals import inline_numbers
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "longvil" / "perception"
 MODULES = ("hand.py", "hand_keyframes.py", "segment.py", "colour.py", "hand_model.py")
+#: named constants that are no thresholds: 8-connectivity, 8-bit levels, numerical guards of
+#: a blob's measurements (fewest points for a covariance / a hull, variance floors)
+GUARDS = frozenset(
+    {
+        "CONNECTIVITY",
+        "MIN_COV_POINTS",
+        "MIN_HULL_POINTS",
+        "_VAR_FLOOR",
+        "_VAR_MIN",
+        "_MIN_POINTS",
+        "LEVELS",
+        "SAT_LEVELS",
+    }
+)
 
 
 def test_every_field_is_documented() -> None:
@@ -28,7 +42,8 @@ def test_every_field_is_documented() -> None:
 
 @pytest.mark.parametrize("module", MODULES)
 def test_no_tuned_number_inline(module: str) -> None:
-    assert numeric_literals(SRC / module) == []
+    found = inline_numbers(SRC / module, GUARDS)
+    assert not found, "numbers to move into HandConfig:\n" + "\n".join(map(str, found))
 
 
 def test_the_skin_range_comes_from_the_config() -> None:

@@ -63,13 +63,14 @@ def test_an_objects_colour_inside_the_hand_range_is_not_hand() -> None:
 
 
 def _sample_frames(last: int = 120) -> list[tuple[int, Frame]]:
-    from longvil.perception.analysis import ANALYSIS_MAX_SIDE
+    from longvil.perception.config import SceneConfig
     from longvil.perception.segment import downscale
     from longvil.video.io import open_video
 
+    side = SceneConfig().analysis.max_side_px
     out: list[tuple[int, Frame]] = []
     with open_video(SAMPLE_VIDEO) as reader:
-        for i, rgb in reader.every(2, lambda im: downscale(im, ANALYSIS_MAX_SIDE)):
+        for i, rgb in reader.every(2, lambda im: downscale(im, side)):
             if i > last:
                 break
             out.append((i, rgb))

@@ -19,6 +19,8 @@ import numpy.typing as npt
 from longvil.perception.config.hand import HandConfig
 
 Tips = npt.NDArray[np.float64]
+#: a speed minimum needs a neighbour on each side
+_MIN_POINTS = 3
 
 #: the default stop radius (:attr:`HandConfig.stop_radius_share`), for callers that are not
 #: given the configuration yet
@@ -43,7 +45,7 @@ def dwells(
     cfg = config or HandConfig()
     gap_s = cfg.dwell_min_gap_s if min_gap_s is None else min_gap_s
     n = len(tips)
-    if n < 3:  # literal: a minimum needs a neighbour on each side
+    if n < _MIN_POINTS:
         return []
     from longvil.video.keyframes import fill_gaps, smooth
 

@@ -15,6 +15,15 @@ from longvil.perception.objects import Appearance, hue_distance
 Mask = npt.NDArray[np.bool_]
 Image = npt.NDArray[np.uint8]
 
+#: components are 8-connected (diagonal neighbours join)
+CONNECTIVITY = 8
+#: fewest pixels whose covariance (elongation, angle) and convex hull (solidity) are measured,
+#: and the floors of the axes' variances (px²): numerical guards of a measurement, no tuning
+MIN_COV_POINTS = 5
+MIN_HULL_POINTS = 8
+_VAR_MIN = 1e-6
+_VAR_FLOOR = 0.25
+
 
 def downscale(rgb: Image, max_side: int) -> Image:
     h, w = rgb.shape[:2]
@@ -85,7 +94,7 @@ def large_components(mask: Mask, min_area: int) -> Mask:
         return mask
     n, lab, stats, _ = cv2.connectedComponentsWithStats(
         mask.astype(np.uint8),
-        connectivity=8,  # literal: 8-connectivity
+        connectivity=CONNECTIVITY,
     )
     keep = np.zeros(n, dtype=bool)
     keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area
@@ -97,7 +106,7 @@ def components_touching(mask: Mask, seed: Mask) -> Mask:
     """Components of ``mask`` that overlap ``seed``."""
     if not mask.any() or not seed.any():
         return np.zeros_like(mask)
-    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)  # literal: 8-conn.
+    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=CONNECTIVITY)
     hit = np.unique(lab[seed & mask])
     keep = np.zeros(n, dtype=bool)
     keep[hit[hit > 0]] = True
@@ -140,7 +149,7 @@ def hand_components(skin: Mask, hand: Mask, min_area: int, min_share: float) -> 
         return skin
     n, lab, stats, _ = cv2.connectedComponentsWithStats(
         skin.astype(np.uint8),
-        connectivity=8,  # literal: 8-connectivity
+        connectivity=CONNECTIVITY,
     )
     area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
     in_hand = np.bincount(lab[hand & skin], minlength=n).astype(np.float64)
@@ -263,13 +272,13 @@ def blob_of(mask: Mask, x0: int = 0, y0: int = 0) -> Blob | None:
     area = len(xs)
     cx, cy = float(xs.mean()), float(ys.mean())
     elong, angle = 1.0, 0.0
-    if area >= 5:  # literal: a covariance needs a few points (measurement, not a rule)
+    if area >= MIN_COV_POINTS:
         cov = np.cov(np.stack([xs, ys]).astype(np.float64))
         ev, evec = np.linalg.eigh(cov)
-        elong = float(np.sqrt(max(ev[1], 1e-6) / max(ev[0], 0.25)))  # literal: guards
-        angle = float(np.degrees(np.arctan2(evec[1, 1], evec[0, 1])) % 180.0)  # literal: 180°
+        elong = float(np.sqrt(max(ev[1], _VAR_MIN) / max(ev[0], _VAR_FLOOR)))
+        angle = float(np.degrees(np.arctan2(evec[1, 1], evec[0, 1])) % 180.0)
     solidity = 1.0
-    if area >= 8:  # literal: a hull needs a few points (measurement, not a rule)
+    if area >= MIN_HULL_POINTS:
         pts = np.stack([xs, ys], axis=1).astype(np.int32)
         hull = cv2.convexHull(pts)
         ha = float(cv2.contourArea(hull)) + 0.5 * float(cv2.arcLength(hull, True)) + 1.0
@@ -294,14 +303,14 @@ def blobs(mask: Mask, min_area: int) -> list[Blob]:
         return []
     n, lab, stats, _ = cv2.connectedComponentsWithStats(
         mask.astype(np.uint8),
-        connectivity=8,  # literal: 8-connectivity
+        connectivity=CONNECTIVITY,
     )
     out: list[Blob] = []
     for i in range(1, n):
         area = int(stats[i, cv2.CC_STAT_AREA])
         if area < min_area:
             continue
-        x, y, w, h = (int(t) for t in stats[i, :4])  # literal: the box columns
+        x, y, w, h = (int(t) for t in stats[i, :4])
         b = blob_of(lab[y : y + h, x : x + w] == i, x, y)
         if b is not None:
             out.append(b)
