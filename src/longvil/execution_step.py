@@ -77,9 +77,11 @@ def execute_file(
     size: tuple[int, int] = (480, 270),
     fps: float = 24.0,
     progress: bool = True,
+    robot: str = "panda-sim",
 ) -> Execution:
     """Run ``program`` (a ``Result.json`` or a program file) on the task's scene, with a video
-    of the run into ``video`` when given."""
+    of the run into ``video`` when given; ``robot``: a registered robot's name
+    (:data:`longvil.robot.ROBOTS`)."""
     from longvil.progress import progress_bar
     from longvil.sim.execute import execute_program, read_program
 
@@ -90,7 +92,9 @@ def execute_file(
             bar.total = total
             bar.update(done - bar.n)
 
-        return execute_program(task, text, video=video, size=size, fps=fps, on_action=on_action)
+        return execute_program(
+            task, text, video=video, size=size, fps=fps, on_action=on_action, robot=robot
+        )
 
 
 def write_execution(path: Path, task: TaskSample, result: Execution, goal: bool = False) -> None:

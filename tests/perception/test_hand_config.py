@@ -12,7 +12,7 @@ import pytest
 from longvil.perception import hand
 from longvil.perception.colour import estimate_cast
 from longvil.perception.config import HandConfig, VisionConfig
-from longvil.perception.hand_model import Occluder
+from longvil.perception.hand_model import Occluder, learn_hand_model
 from longvil.perception.segment import OccluderParams, skin_mask, to_hsv
 from tests.perception.literals import inline_numbers
 
@@ -71,22 +71,23 @@ def test_the_least_correction_comes_from_the_config() -> None:
     assert not estimate_cast(img, table, HandConfig(min_correction=0.05)).applied
 
 
-def test_the_occluder_sizes_come_from_the_config() -> None:
-    assert OccluderParams.for_frame(270, 480) == OccluderParams(259, 4)
-    p = OccluderParams.for_frame(270, 480, HandConfig(min_hand_area_divisor=100))
-    assert p.min_skin_area == 1296
-    # a 20×20 skin patch (400 px) is a hand for the default smallest region, not for 1296 px
+def test_the_hand_colour_share_comes_from_the_config() -> None:
+    # a 20×20 skin patch of which a quarter has the learned hand colour: no hand at the default
+    # share (half), a hand when a fifth is enough
     rgb = np.full((270, 480, 3), 200, np.uint8)
     hsv0 = to_hsv(rgb)
-    rgb2 = rgb.copy()
-    rgb2[100:120, 100:120] = (200, 150, 120)
-    hsv = to_hsv(rgb2)
-    big = HandConfig(min_hand_area_divisor=100)
-    assert Occluder.start(rgb, hsv0, 30.0).parts(hsv).core.sum() == 400
-    assert Occluder.start(rgb, hsv0, 30.0, big).parts(hsv).core.sum() == 0
+    hsv = hsv0.copy()
+    hsv[100:120, 100:120] = (12, 150, 200)  # skin for the prior, not the learned colour
+    hsv[100:105, 100:120] = (11, 82, 200)  # the learned hand colour
+    learned = learn_hand_model(np.tile(np.uint8([[11, 82, 200]]), (1000, 1)), None)
+    for share, expected in ((0.5, 0), (0.2, 400)):
+        cfg = HandConfig(min_hand_colour_share=share)
+        occ = Occluder.start(rgb, hsv0, 30.0, OccluderParams(100, 4, cfg), 2)
+        occ.model = learned
+        assert occ.parts(hsv).core.sum() == expected
 
 
 def test_adapt_off_keeps_the_prior() -> None:
     rgb = np.full((270, 480, 3), 200, np.uint8)
-    occ = Occluder.start(rgb, to_hsv(rgb), 30.0, HandConfig(adapt=False))
+    occ = Occluder.start(rgb, to_hsv(rgb), 30.0, OccluderParams(100, 4, HandConfig(adapt=False)), 2)
     assert not occ.learning and occ.model.source == "prior"

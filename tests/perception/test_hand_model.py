@@ -11,7 +11,7 @@ import pytest
 
 from longvil.perception.config import HandConfig, VisionConfig
 from longvil.perception.hand_model import HandModel, Occluder, learn_hand_model
-from longvil.perception.segment import skin_mask, to_hsv
+from longvil.perception.segment import OccluderParams, skin_mask, to_hsv
 from tests.conftest import SAMPLE_VIDEO, requires_shared_video
 
 cv2 = pytest.importorskip("cv2")
@@ -84,7 +84,8 @@ def _occluder(frames: list[tuple[int, Frame]], config: HandConfig) -> Occluder:
     first = frames[0][1]
     cast = estimate_cast(first, table_region(first), config)
     rgb0 = cast.apply(first)
-    occ = Occluder.start(rgb0, to_hsv(rgb0), 30.0, config)
+    # the tracker's sizes at 480×270 (TrackingConfig's defaults): 259 px, grown by 4 px
+    occ = Occluder.start(rgb0, to_hsv(rgb0), 30.0, OccluderParams(259, 4, config), 2)
     for i, rgb in frames[1:]:
         c = cast.apply(rgb)
         occ.observe(i, c, to_hsv(c))

@@ -34,9 +34,7 @@ from longvil.methods import MethodRun
 from longvil.program.compile import compile_steps
 from longvil.vlm.base import VLM, ImagePart, Message, Part, TextPart, VLMReply, VLMRequest
 from longvil.vlm.cache import Cache
-
-#: the backends that are a vision-language model (the baselines need one)
-MODEL_BACKENDS = ("openai", "replay", "scripted")
+from longvil.vlm.providers import VLM_PROVIDERS
 
 
 class Session:
@@ -57,10 +55,10 @@ class Session:
     ) -> None:
         if config.roles:
             raise ConfigError(f"--role is for LongVIL's tool roles; {method} takes none")
-        if vlm is None and config.backend not in MODEL_BACKENDS:
+        if vlm is None and config.backend not in VLM_PROVIDERS:
             raise ConfigError(
                 f"{method} asks a vision-language model: --backend must be one of "
-                f"{', '.join(MODEL_BACKENDS)}, not {config.backend!r}"
+                f"{', '.join(VLM_PROVIDERS.names())}, not {config.backend!r}"
             )
         self.method = method
         self.config = config
@@ -109,14 +107,14 @@ class Session:
 
     def calls_left(self) -> int | None:
         """Model calls ``--max-calls`` still allows (``None``: no limit)."""
-        if self.config.max_calls is None:
+        if self.config.budget.max_calls is None:
             return None
-        return max(0, self.config.max_calls - len(self.trace.entries))
+        return max(0, self.config.budget.max_calls - len(self.trace.entries))
 
     def image(
         self, rgb: npt.NDArray[np.uint8], max_side: int, label: str | None = None
     ) -> ImagePart:
-        return ImagePart.from_array(rgb, max_side, label, self.config.jpeg_quality)
+        return ImagePart.from_array(rgb, max_side, label, self.config.frames.jpeg_quality)
 
     def ask(
         self,
@@ -147,7 +145,7 @@ class Session:
             temperature=temperature,
             max_tokens=max_tokens,
             top_p=top_p,
-            force_cache=self.config.force_cache and not fresh,
+            force_cache=self.config.vlm.force_cache and not fresh,
             tags=tags,
         )
         vlm = self.vlm

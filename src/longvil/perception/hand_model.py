@@ -189,14 +189,17 @@ class Occluder:
     _frames: list[int] = field(default_factory=list)
 
     @staticmethod
-    def start(rgb: Image, hsv: Image, fps: float, config: HandConfig | None = None) -> Occluder:
-        c = config or HandConfig()
-        h, w = hsv.shape[:2]
+    def start(
+        rgb: Image, hsv: Image, fps: float, params: OccluderParams, background_margin_px: int
+    ) -> Occluder:
+        """From the first frame: its skin- and sleeve-coloured pixels, dilated by
+        ``background_margin_px``, are background; ``params`` the sizes and thresholds."""
+        c = params.config
         return Occluder(
             rgb.copy(),
-            dilate(skin_mask(hsv, c), c.background_dilate_px),
-            dilate(sleeve_mask(hsv, c), c.background_dilate_px),
-            OccluderParams.for_frame(h, w, c),
+            dilate(skin_mask(hsv, c), background_margin_px),
+            dilate(sleeve_mask(hsv, c), background_margin_px),
+            params,
             fps,
             HandModel.prior(c),
             learning=c.adapt,

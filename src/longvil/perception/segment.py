@@ -116,20 +116,12 @@ def components_touching(mask: Mask, seed: Mask) -> Mask:
 
 @dataclass(frozen=True)
 class OccluderParams:
-    """The occluder's sizes for one analysed frame size (pixels) and the thresholds."""
+    """The occluder's sizes for one analysed frame size (pixels; the tracker's
+    ``TrackingConfig.min_hand_area_*`` / ``occluder_dilate_*``) and the hand thresholds."""
 
     min_skin_area: int
     dilate_px: int
     config: HandConfig = field(default_factory=HandConfig)
-
-    @staticmethod
-    def for_frame(height: int, width: int, config: HandConfig | None = None) -> OccluderParams:
-        c = config or HandConfig()
-        return OccluderParams(
-            max(c.min_hand_area_px, (height * width) // c.min_hand_area_divisor),
-            max(c.occluder_dilate_min_px, round(width / c.occluder_dilate_divisor)),
-            c,
-        )
 
 
 @dataclass(frozen=True)

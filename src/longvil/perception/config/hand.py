@@ -68,33 +68,6 @@ class HandConfig(BaseModel):
     )
 
     # -- the occluder region (perception/hand_model.py) -------------------------------------
-    min_hand_area_divisor: int = Field(
-        500,
-        ge=1,
-        description="The hand-and-forearm region's smallest skin component is the analysed "
-        "frame's area divided by this (pixels; 259 px at 480×270): smaller skin blobs are noise "
-        "or an object's highlight (ab50ba9).",
-    )
-    min_hand_area_px: int = Field(
-        60,
-        ge=1,
-        description="... and never fewer pixels than this (thumbnail-sized frames).",
-    )
-    occluder_dilate_divisor: int = Field(
-        120,
-        ge=1,
-        description="The occluder is dilated by the analysed frame's width divided by this "
-        "(pixels; 4 px at 480 wide) so that what touches the hand counts as touched (ab50ba9).",
-    )
-    occluder_dilate_min_px: int = Field(
-        2, ge=0, description="... and by at least this many pixels."
-    )
-    background_dilate_px: int = Field(
-        2,
-        ge=0,
-        description="The first (hand-free) frame's skin- and sleeve-coloured pixels, dilated by "
-        "this (pixels), are background and never hand (a wooden table edge, the drawer).",
-    )
     skin_open_px: int = Field(
         1,
         ge=0,
