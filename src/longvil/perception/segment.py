@@ -3,25 +3,26 @@ objects, white objects against the table, and connected blobs with their shape m
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
+from longvil.perception.config.hand import HandConfig
 from longvil.perception.objects import Appearance, hue_distance
 
 Mask = npt.NDArray[np.bool_]
 Image = npt.NDArray[np.uint8]
 
-#: Skin in OpenCV HSV: an orange hue of moderate saturation (saturated oranges — a carrot, an
-#: orange cube, a walnut-stained drawer — lie above the saturation ceiling).
-SKIN_HUE = (0.0, 24.0)
-SKIN_SAT = (35.0, 175.0)
-SKIN_VAL_MIN = 70.0
-#: A sleeve: dark and unsaturated.
-SLEEVE_VAL_MAX = 70.0
-SLEEVE_SAT_MAX = 70.0
+#: components are 8-connected (diagonal neighbours join)
+CONNECTIVITY = 8
+#: fewest pixels whose covariance (elongation, angle) and convex hull (solidity) are measured,
+#: and the floors of the axes' variances (px²): numerical guards of a measurement, no tuning
+MIN_COV_POINTS = 5
+MIN_HULL_POINTS = 8
+_VAR_MIN = 1e-6
+_VAR_FLOOR = 0.25
 
 
 def downscale(rgb: Image, max_side: int) -> Image:
@@ -38,20 +39,26 @@ def to_hsv(rgb: Image) -> Image:
     return np.asarray(out, dtype=np.uint8)
 
 
-def skin_mask(hsv: Image) -> Mask:
+def skin_mask(hsv: Image, config: HandConfig | None = None) -> Mask:
+    """The skin prior: an orange hue of moderate saturation (saturated oranges — a carrot, an
+    orange cube, a walnut-stained drawer — lie above its saturation ceiling).  The adaptive
+    hand model (:mod:`longvil.perception.hand_model`) starts from it."""
+    c = config or HandConfig()
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     m: Mask = (
-        (h >= SKIN_HUE[0])
-        & (h <= SKIN_HUE[1])
-        & (s >= SKIN_SAT[0])
-        & (s <= SKIN_SAT[1])
-        & (v >= SKIN_VAL_MIN)
+        (h >= c.skin_hue_min)
+        & (h <= c.skin_hue_max)
+        & (s >= c.skin_sat_min)
+        & (s <= c.skin_sat_max)
+        & (v >= c.skin_val_min)
     )
     return m
 
 
-def sleeve_mask(hsv: Image) -> Mask:
-    m: Mask = (hsv[..., 2] <= SLEEVE_VAL_MAX) & (hsv[..., 1] <= SLEEVE_SAT_MAX)
+def sleeve_mask(hsv: Image, config: HandConfig | None = None) -> Mask:
+    """A sleeve: dark and unsaturated."""
+    c = config or HandConfig()
+    m: Mask = (hsv[..., 2] <= c.sleeve_val_max) & (hsv[..., 1] <= c.sleeve_sat_max)
     return m
 
 
@@ -85,7 +92,10 @@ def large_components(mask: Mask, min_area: int) -> Mask:
     """Components of ``mask`` with at least ``min_area`` pixels."""
     if not mask.any():
         return mask
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8),
+        connectivity=CONNECTIVITY,
+    )
     keep = np.zeros(n, dtype=bool)
     keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area
     out: Mask = keep[lab]
@@ -96,7 +106,7 @@ def components_touching(mask: Mask, seed: Mask) -> Mask:
     """Components of ``mask`` that overlap ``seed``."""
     if not mask.any() or not seed.any():
         return np.zeros_like(mask)
-    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=CONNECTIVITY)
     hit = np.unique(lab[seed & mask])
     keep = np.zeros(n, dtype=bool)
     keep[hit[hit > 0]] = True
@@ -106,29 +116,80 @@ def components_touching(mask: Mask, seed: Mask) -> Mask:
 
 @dataclass(frozen=True)
 class OccluderParams:
+    """The occluder's sizes for one analysed frame size (pixels; the tracker's
+    ``TrackingConfig.min_hand_area_*`` / ``occluder_dilate_*``) and the hand thresholds."""
+
     min_skin_area: int
     dilate_px: int
+    config: HandConfig = field(default_factory=HandConfig)
+
+
+@dataclass(frozen=True)
+class OccluderParts:
+    """The occluder of one frame: its skin part (large components), the skin with the sleeve
+    connected to it (``core``), and the core dilated (``region``)."""
+
+    skin: Mask
+    core: Mask
+    region: Mask
+
+
+def hand_components(skin: Mask, hand: Mask, min_area: int, min_share: float) -> Mask:
+    """Components of ``skin`` with at least ``min_area`` pixels, at least ``min_share`` of them
+    in ``hand`` (the learned hand colour)."""
+    if not skin.any():
+        return skin
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(
+        skin.astype(np.uint8),
+        connectivity=CONNECTIVITY,
+    )
+    area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
+    in_hand = np.bincount(lab[hand & skin], minlength=n).astype(np.float64)
+    keep = (area >= min_area) & (in_hand >= min_share * area)
+    keep[0] = False
+    out: Mask = keep[lab]
+    return out
+
+
+def occluder_parts(
+    hsv: Image,
+    skin: Mask,
+    background_skin: Mask,
+    background_dark: Mask,
+    params: OccluderParams,
+    hand: Mask | None = None,
+) -> OccluderParts:
+    """The hand-and-arm region from a frame's ``skin`` mask (the skin prior's verdict) and,
+    where the hand model is learned, ``hand`` (its verdict).
+
+    Skin pixels that were not skin-coloured in the hand-free background form the hand and
+    forearm (large components only — and with ``hand``, only components mostly of the learned
+    hand colour: an orange object apart from the hand is no hand); dark unsaturated pixels
+    connected to them (a sleeve) join them.  The region is dilated by ``dilate_px`` so that what
+    touches it counts as touched."""
+    c = params.config
+    skin = open_mask(skin & ~background_skin, c.skin_open_px)
+    if hand is None:
+        skin = large_components(skin, params.min_skin_area)
+    else:
+        skin = hand_components(skin, hand, params.min_skin_area, c.min_hand_colour_share)
+    if not skin.any():
+        return OccluderParts(skin, skin, skin)
+    dark = sleeve_mask(hsv, c) & ~background_dark
+    near = dilate(skin, c.sleeve_reach_px)
+    sleeve = components_touching(open_mask(dark, c.skin_open_px), near)
+    core = skin | sleeve
+    return OccluderParts(skin, core, dilate(core, params.dilate_px))
 
 
 def occluder_mask(
     hsv: Image, background_skin: Mask, background_dark: Mask, params: OccluderParams
 ) -> tuple[Mask, Mask]:
-    """The hand-and-arm region and its undilated core.
-
-    Skin-coloured pixels that were not skin-coloured in the hand-free background form the hand
-    and forearm (large components only); dark unsaturated pixels connected to them (a sleeve) join
-    them.  The region is dilated by ``dilate_px`` so that what touches it counts as touched."""
-    skin = skin_mask(hsv) & ~background_skin
-    skin = open_mask(skin, 1)
-    skin = large_components(skin, params.min_skin_area)
-    if not skin.any():
-        empty = np.zeros_like(skin)
-        return empty, empty
-    dark = sleeve_mask(hsv) & ~background_dark
-    near = dilate(skin, 3)
-    sleeve = components_touching(open_mask(dark, 1), near)
-    core = skin | sleeve
-    return dilate(core, params.dilate_px), core
+    """The hand-and-arm region and its undilated core, judged by the skin prior alone (see
+    :func:`occluder_parts`; the tracker uses the adaptive
+    :class:`~longvil.perception.hand_model.Occluder`)."""
+    p = occluder_parts(hsv, skin_mask(hsv, params.config), background_skin, background_dark, params)
+    return p.region, p.core
 
 
 def color_mask(hsv: Image, app: Appearance) -> Mask:
@@ -203,13 +264,13 @@ def blob_of(mask: Mask, x0: int = 0, y0: int = 0) -> Blob | None:
     area = len(xs)
     cx, cy = float(xs.mean()), float(ys.mean())
     elong, angle = 1.0, 0.0
-    if area >= 5:
+    if area >= MIN_COV_POINTS:
         cov = np.cov(np.stack([xs, ys]).astype(np.float64))
         ev, evec = np.linalg.eigh(cov)
-        elong = float(np.sqrt(max(ev[1], 1e-6) / max(ev[0], 0.25)))
+        elong = float(np.sqrt(max(ev[1], _VAR_MIN) / max(ev[0], _VAR_FLOOR)))
         angle = float(np.degrees(np.arctan2(evec[1, 1], evec[0, 1])) % 180.0)
     solidity = 1.0
-    if area >= 8:
+    if area >= MIN_HULL_POINTS:
         pts = np.stack([xs, ys], axis=1).astype(np.int32)
         hull = cv2.convexHull(pts)
         ha = float(cv2.contourArea(hull)) + 0.5 * float(cv2.arcLength(hull, True)) + 1.0
@@ -232,7 +293,10 @@ def blobs(mask: Mask, min_area: int) -> list[Blob]:
     """Connected components of ``mask`` of at least ``min_area`` pixels, measured."""
     if not mask.any():
         return []
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8),
+        connectivity=CONNECTIVITY,
+    )
     out: list[Blob] = []
     for i in range(1, n):
         area = int(stats[i, cv2.CC_STAT_AREA])

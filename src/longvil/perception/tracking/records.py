@@ -157,6 +157,8 @@ class Tracking:
     notes: list[str]
     colour: ColourCast = field(default_factory=ColourCast.none)
     config: TrackingConfig = field(default_factory=TrackingConfig)  # the thresholds it ran with
+    #: what the hand model learned (:meth:`longvil.perception.hand_model.Occluder.describe`)
+    hand_model: dict[str, Any] = field(default_factory=dict)
 
     def index(self, frame: int) -> int:
         """Index of the analysed frame nearest to ``frame``."""
@@ -197,6 +199,7 @@ class Tracking:
             "init_frame": self.init_frame,
             "table": self.plane.describe(),
             "colour_cast": self.colour.describe(),
+            "hand_model": dict(self.hand_model),
             "appearances": {n: a.describe() for n, a in self.appearances.items()},
             "drawer_open_at_start": self.drawer_open_at_start,
             "notes": list(self.notes),

@@ -9,9 +9,9 @@ from dataclasses import replace
 import numpy as np
 
 from longvil.perception.detect import Detection, detect_objects
+from longvil.perception.hand_model import Occluder
 from longvil.perception.objects import learn
-from longvil.perception.segment import Image, Mask, OccluderParams, dilate, skin_mask, sleeve_mask
-from longvil.perception.segment import occluder_mask as occluder
+from longvil.perception.segment import Image, Mask, OccluderParams
 from longvil.perception.table import estimate_table_plane
 from longvil.perception.tracking.colour_groups import colour_groups, label_map
 from longvil.perception.tracking.drawer import init_drawer
@@ -28,6 +28,7 @@ def occluder_params(st: TrackState, h: int, w: int) -> OccluderParams:
     return OccluderParams(
         max(cfg.min_hand_area_px, (h * w) // cfg.min_hand_area_share),
         max(cfg.occluder_dilate_min_px, round(w / cfg.occluder_dilate_width_share)),
+        st.hand_config,
     )
 
 
@@ -60,10 +61,9 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
     st.table_val = (
         float(np.median(hsv[..., 2][table])) if table.any() else st.config.table_value_default
     )
-    margin = st.config.background_margin_px
-    st.bg_skin = dilate(skin_mask(hsv), margin)
-    st.bg_dark = dilate(sleeve_mask(hsv), margin)
-    occ, _ = occluder(hsv, st.bg_skin, st.bg_dark, st.occluder)
+    st.hand_model = Occluder.start(rgb, hsv, st.fps, st.occluder, st.config.background_margin_px)
+    st.bg_skin, st.bg_dark = st.hand_model.background_skin, st.hand_model.background_dark
+    occ = st.hand_model.parts(hsv).region
     dets, obj_scale, notes = detect_objects(hsv, st.apps, plane, table, occ, st.scene)
     st.notes += notes
     st.obj_scale = obj_scale
@@ -74,6 +74,9 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
         if d is not None:
             pix = hsv[d.blob.y0 : d.blob.y1, d.blob.x0 : d.blob.x1][d.blob.mask]
             st.apps[name] = learn(st.apps[name], pix, float(d.blob.area), st.scene.appearance)
+    st.hand_model.add_objects(
+        hsv, [d.blob.full_mask(st.shape) for n, d in dets.items() if st.apps[n].hue is not None]
+    )
     st.groups = colour_groups(st.apps)
     st.group_list = list(st.groups.values())
     grow_footprints(st, hsv, occ, dets)

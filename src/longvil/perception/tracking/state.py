@@ -7,8 +7,10 @@ import math
 from dataclasses import dataclass, field
 
 from longvil.perception.colour import ColourCast
+from longvil.perception.config.hand import HandConfig
 from longvil.perception.config.scene import SceneConfig
 from longvil.perception.config.tracking import TrackingConfig
+from longvil.perception.hand_model import Occluder
 from longvil.perception.objects import Appearance
 from longvil.perception.segment import Mask, OccluderParams
 from longvil.perception.table import TablePlane
@@ -71,6 +73,8 @@ class TrackState:
     table_val: float = 0.0  # the table's median brightness (8-bit HSV value)
     bg_skin: Mask | None = None  # skin-coloured background of the first frame
     bg_dark: Mask | None = None  # sleeve-coloured background of the first frame
+    hand_config: HandConfig = field(default_factory=HandConfig)  # the hand model's thresholds
+    hand_model: Occluder | None = None  # the occluder and its learned hand model
 
     def frames_for(self, seconds: float) -> int:
         """Analysed frames spanning ``seconds`` of video, rounded up."""

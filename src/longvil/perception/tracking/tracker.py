@@ -10,10 +10,11 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from longvil.perception.colour import estimate_cast
+from longvil.perception.config.hand import HandConfig
 from longvil.perception.config.scene import SceneConfig
 from longvil.perception.config.tracking import TrackingConfig
 from longvil.perception.objects import appearances_for
-from longvil.perception.segment import Image, occluder_mask, to_hsv
+from longvil.perception.segment import Image, to_hsv
 from longvil.perception.table import table_region
 from longvil.perception.tracking.arrivals import arrivals
 from longvil.perception.tracking.colour_groups import label_map
@@ -43,6 +44,7 @@ class Tracker:
         scale: float,
         config: TrackingConfig,
         scene: SceneConfig,
+        hand: HandConfig | None = None,
     ) -> None:
         objects = list(object_list)
         apps = appearances_for(objects, scene.appearance)
@@ -50,6 +52,7 @@ class Tracker:
         self.state = TrackState(
             objects, fps, frame_count, stride, scale, config, scene, apps, drawer
         )
+        self.state.hand_config = hand or HandConfig()
 
     def feed(self, frame: int, rgb: Image) -> None:
         """Track one analysed frame (``frame``: its index in the video)."""
@@ -57,13 +60,14 @@ class Tracker:
         if not st.started:
             # the video's colour cast, from the table of the first (hand-free) frame: every
             # colour from here on is judged with it removed
-            st.colour = estimate_cast(rgb, table_region(rgb, st.scene.table))
+            st.colour = estimate_cast(rgb, table_region(rgb, st.scene.table), st.hand_config)
         rgb = st.colour.apply(rgb)
         hsv = to_hsv(rgb)
         if not st.started:
             start(st, frame, rgb, hsv)
-        assert st.bg_skin is not None and st.bg_dark is not None and st.occluder is not None
-        occ, core = occluder_mask(hsv, st.bg_skin, st.bg_dark, st.occluder)
+        assert st.hand_model is not None
+        parts = st.hand_model.observe(frame, rgb, hsv)
+        occ, core = parts.region, parts.core
         lab = label_map(hsv, st.group_list, st.config)
         lab[core] = -1
         st.frames.append(frame)
@@ -125,6 +129,7 @@ class Tracker:
             list(st.notes),
             st.colour,
             st.config,
+            st.hand_model.describe() if st.hand_model is not None else {},
         )
         tr.drawer_events = timed_by_hand(tr)
         return tr
@@ -139,11 +144,13 @@ def track(
     scale: float,
     config: TrackingConfig,
     scene: SceneConfig,
+    hand: HandConfig | None = None,
 ) -> Tracking:
     """Track ``object_list`` through ``(video frame, analysed RGB frame)`` pairs, in order,
     with the tracker's thresholds ``config`` and ``scene``'s for detection, appearance and the
-    table plane."""
-    tracker = Tracker(object_list, fps, frame_count, stride, scale, config, scene)
+    table plane, ``hand``'s for the hand model and the colour cast (the defaults where
+    ``None``)."""
+    tracker = Tracker(object_list, fps, frame_count, stride, scale, config, scene, hand)
     for idx, rgb in frames:
         tracker.feed(idx, rgb)
     return tracker.finish()
