@@ -85,8 +85,9 @@ def _export(commit: str, into: Path) -> Path:
     ).stdout
     subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
     src = into / "src"
-    if not (src / "longvil" / "cli.py").is_file():
-        raise SystemExit(f"commit {commit} has no src/longvil/cli.py")
+    pkg = src / "longvil"
+    if not ((pkg / "cli.py").is_file() or (pkg / "cli" / "__init__.py").is_file()):
+        raise SystemExit(f"commit {commit} has no longvil command line (src/longvil/cli)")
     return src
 
 

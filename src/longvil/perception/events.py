@@ -103,7 +103,7 @@ def hand_dwells(
     tr: Tracking, min_gap_s: float = SCENE_DEFAULTS.events.dwell_min_gap_s
 ) -> list[int]:
     """Analysed-frame indices where the hand stood still (see :func:`hand.dwells`)."""
-    return hand.dwells(tr.hand_tip, tr.frames, tr.fps, min_gap_s)
+    return hand.dwells(tr.hand_tip, tr.frames, tr.fps, min_gap_s, config=tr.hand_config)
 
 
 def _container_at(
@@ -435,7 +435,9 @@ def _split_stops(
     down there (hidden under the hand) and picked up again.  Where it stood is the hand's place
     during the stop plus the object's offset from the hand at this move's pick-up and put-down;
     over a container it went into the container."""
-    stops = hand.stops(tr.hand_tip, tr.frames, tr.fps, max(tr.size), cfg.put_down_stop_s)
+    stops = hand.stops(
+        tr.hand_tip, tr.frames, tr.fps, max(tr.size), cfg.put_down_stop_s, config=tr.hand_config
+    )
     if not stops:
         return moves
     out: list[Event] = []
@@ -510,7 +512,7 @@ def _put_down_later(
     """Did the hand, after standing at (x, y) near where the object came to rest, dwell again
     closer to that place (before the object was confirmed there) — so that (x, y) was another
     place (behind the box, next to where it ended)?"""
-    apart = 2 * hand.STOP_RADIUS * max(tr.size)
+    apart = 2 * tr.hand_config.stop_radius_share * max(tr.size)
     here = math.hypot(x - dst.blob.cx, y - dst.blob.cy)
     for i in dwells:
         f = tr.frames[i]

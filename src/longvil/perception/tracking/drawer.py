@@ -164,13 +164,14 @@ def timed_by_hand(tr: Tracking) -> list[DrawerEvent]:
     box = tr.drawer_boxes.get("closed") or tr.drawer_boxes.get("open")
     if box is None or not tr.drawer_events:
         return list(tr.drawer_events)
-    idx = hand.dwells(tr.hand_tip, tr.frames, tr.fps)
+    idx = hand.dwells(tr.hand_tip, tr.frames, tr.fps, config=tr.hand_config)
     out: list[DrawerEvent] = []
     for e in tr.drawer_events:
         travel = abs(e.after - e.before)
         pull = hand.tray_pull(
-            tr.hand_tip, tr.frames, idx, (box[0], box[2]), e.op, travel, e.start, e.end
-        )
+            tr.hand_tip, tr.frames, idx, (box[0], box[2]), e.op, travel, e.start, e.end,
+            config=tr.hand_config,
+        )  # fmt: skip
         if pull is None or pull[1] >= e.end:
             out.append(e)  # no pull, or the tray was seen moved first
             continue

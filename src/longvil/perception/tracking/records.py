@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from longvil.perception.colour import ColourCast
+from longvil.perception.config.hand import HandConfig
 from longvil.perception.config.tracking import TrackingConfig
 from longvil.perception.objects import Appearance
 from longvil.perception.segment import Blob, Mask
@@ -159,6 +160,8 @@ class Tracking:
     config: TrackingConfig = field(default_factory=TrackingConfig)  # the thresholds it ran with
     #: what the hand model learned (:meth:`longvil.perception.hand_model.Occluder.describe`)
     hand_model: dict[str, Any] = field(default_factory=dict)
+    #: the hand's thresholds it ran with (dwells, stops, the tray pull read this track with them)
+    hand_config: HandConfig = field(default_factory=HandConfig)
 
     def index(self, frame: int) -> int:
         """Index of the analysed frame nearest to ``frame``."""

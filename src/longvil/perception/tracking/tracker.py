@@ -130,6 +130,7 @@ class Tracker:
             st.colour,
             st.config,
             st.hand_model.describe() if st.hand_model is not None else {},
+            st.hand_config,
         )
         tr.drawer_events = timed_by_hand(tr)
         return tr
