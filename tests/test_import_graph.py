@@ -14,8 +14,6 @@ import itertools
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
 _SPEC = importlib.util.find_spec("longvil")  # found, not imported
 assert _SPEC is not None and _SPEC.origin is not None
 PACKAGE = Path(_SPEC.origin).resolve().parent
@@ -197,26 +195,9 @@ def test_no_import_cycle() -> None:
     assert not cycles, "import cycles:\n" + "\n".join(cycles)
 
 
-#: cycles through annotation-only imports, left this round (m-ray's executor seam: executors.py
-#: names runner's and synth.generate's types, which import executors)
-KNOWN_TYPE_ONLY_CYCLES = frozenset(
-    {"longvil.bench.executors", "longvil.bench.runner", "longvil.bench.synth.generate"}
-)
-
-
-@pytest.mark.xfail(strict=False, reason="the executor seam's types: see KNOWN_TYPE_ONLY_CYCLES")
 def test_no_import_cycle_counting_type_only_imports() -> None:
     cycles = [_report(c, TYPED_GRAPH) for c in _cycles(TYPED_GRAPH)]
     assert not cycles, "import cycles (with TYPE_CHECKING imports):\n" + "\n".join(cycles)
-
-
-def test_only_the_known_type_only_cycles() -> None:
-    new = [
-        _report(c, TYPED_GRAPH)
-        for c in _cycles(TYPED_GRAPH)
-        if not set(c) <= KNOWN_TYPE_ONLY_CYCLES
-    ]
-    assert not new, "new import cycles (with TYPE_CHECKING imports):\n" + "\n".join(new)
 
 
 def test_a_cycle_is_found_and_printed() -> None:

@@ -28,7 +28,7 @@ from longvil.io_utils import atomic_write_text
 
 if TYPE_CHECKING:
     from longvil.bench.dataset import BenchSample, TaskSample
-    from longvil.bench.runner import SampleFn
+    from longvil.bench.sample_types import SampleFn
     from longvil.sim.execute import Execution
 
 EXECUTION_VIDEO = "execution.mp4"

@@ -23,8 +23,8 @@ from longvil.registry import Registry
 
 if TYPE_CHECKING:
     from longvil.bench.dataset import BenchSample
-    from longvil.bench.runner import SampleFn, SampleOutcome
-    from longvil.bench.synth.generate import RenderJob, VideoSummary
+    from longvil.bench.sample_types import SampleFn, SampleOutcome
+    from longvil.bench.synth.jobs import RenderJob, VideoSummary
 
 #: How a Ray worker gets a sample's video: ``auto`` (a path where the driver's file is visible
 #: to it, the bytes otherwise), always the ``path``, always the ``bytes``.

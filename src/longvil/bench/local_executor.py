@@ -17,8 +17,10 @@ from typing import Any
 from longvil.bench.dataset import BenchSample
 from longvil.bench.executors import ExecutorOptions
 from longvil.bench.pool import children, stop_workers, worker_init
-from longvil.bench.runner import SampleFn, SampleOutcome, run_sample
-from longvil.bench.synth.generate import RenderJob, VideoSummary, render_job
+from longvil.bench.runner import run_sample
+from longvil.bench.sample_types import SampleFn, SampleOutcome
+from longvil.bench.synth.generate import render_job
+from longvil.bench.synth.jobs import RenderJob, VideoSummary
 
 
 class LocalExecutor:

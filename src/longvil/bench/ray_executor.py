@@ -35,12 +35,11 @@ from longvil.bench.ray_tasks import (
 )
 from longvil.bench.runner import (
     STAGING,
-    SampleFn,
-    SampleOutcome,
     disk_full_error,
     publish_staged,
 )
-from longvil.bench.synth.generate import RenderJob, VideoSummary
+from longvil.bench.sample_types import SampleFn, SampleOutcome
+from longvil.bench.synth.jobs import RenderJob, VideoSummary
 from longvil.errors import ConfigError, LongvilError
 from longvil.extras import require
 from longvil.io_utils import atomic_write_bytes, child_path, is_disk_full, output_error

@@ -30,8 +30,10 @@ from pathlib import Path
 from typing import Any
 
 from longvil.bench.dataset import BenchSample
-from longvil.bench.runner import SampleFn, SampleOutcome, run_sample
-from longvil.bench.synth.generate import RenderJob, VideoSummary, render_job
+from longvil.bench.runner import run_sample
+from longvil.bench.sample_types import SampleFn, SampleOutcome
+from longvil.bench.synth.generate import render_job
+from longvil.bench.synth.jobs import RenderJob, VideoSummary
 from longvil.vlm.cache import CacheEntry, journal
 
 #: Bytes of a video's beginning compared to decide that a worker sees the driver's file.

@@ -26,7 +26,7 @@ import os
 import shutil
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -42,6 +42,7 @@ from longvil.bench.run_record import (
     read_run_record,
 )
 from longvil.bench.run_record import write_run_record as _write_record
+from longvil.bench.sample_types import SampleFn, SampleOutcome
 from longvil.errors import LongvilError
 from longvil.io_utils import (
     OutputError,
@@ -63,27 +64,6 @@ STAGING = ".staging"
 FAILURE_FILE = "failure.json"
 RESULT_FILE = "Result.json"
 __all__ = ["FAILURE_FILE", "RESULT_FILE", "RUN_FILE", "STAGING", "run_benchmark", "run_sample"]
-
-
-@dataclass
-class SampleOutcome:
-    """What one sample's run reports back to the runner."""
-
-    key: str
-    ok: bool
-    calls: int = 0
-    cost_usd: float = 0.0
-    seconds: float = 0.0
-    error: str = ""
-    #: of a failure: ``input`` (a LongvilError) or ``internal``; ``lost``: the sample's remote
-    #: worker was lost (after the executor's retries) — nothing is recorded, the sample stays
-    #: to do and the same command runs it again
-    kind: str = ""
-
-
-#: ``run_one(sample, staging_dir) -> (calls, cost_usd)``: writes the sample's files (at least
-#: ``Result.json``) into ``staging_dir``; raises on failure.  Must be picklable for ``jobs > 1``.
-SampleFn = Callable[[BenchSample, Path], tuple[int, float]]
 
 
 def _unfinished(fn: SampleFn, folder: Path) -> bool:

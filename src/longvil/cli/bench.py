@@ -68,7 +68,8 @@ def _run_bench(args: argparse.Namespace) -> int:
     from longvil.bench.hub import resolve_data
     from longvil.bench.pred_scores import score_finished
     from longvil.bench.report import counts_line, text_table
-    from longvil.bench.runner import SampleFn, run_benchmark
+    from longvil.bench.runner import run_benchmark
+    from longvil.bench.sample_types import SampleFn
     from longvil.execution_step import ExecutingSample
     from longvil.methods import MethodSample
 

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from longvil.bench.dataset import find_task_files
+from longvil.bench.synth.jobs import RenderJob, VideoSummary
 from longvil.bench.synth.sampler import DEFAULT_MAX_ACTIONS, SynthTask, sample_benchmark
 from longvil.bench.synth.stats import distribution
 from longvil.bench.synth.writer import dumps, dwell_name, task_dir, video_name, write_task
@@ -52,16 +53,6 @@ class SynthOptions:
 
 
 @dataclass
-class VideoSummary:
-    id: str
-    condition: str
-    path: str
-    n_frames: int
-    seconds: float
-    dwells: int
-
-
-@dataclass
 class SynthResult:
     tasks: list[SynthTask]
     json_paths: list[Path]
@@ -81,10 +72,6 @@ def video_seed(seed: int, index: int, condition: str) -> int:
     """The seed of one video (its demonstration timing, camera, light and noise)."""
     ss = np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0xD17, index, CONDITION_INDEX[condition]])
     return int(ss.generate_state(1, dtype=np.uint32)[0])
-
-
-#: One task's renders: (root, task, seed, index, conditions, size, fps, photometric).
-RenderJob = tuple[str, SynthTask, int, int, tuple[str, ...], tuple[int, int], float, bool]
 
 
 def render_job(args: RenderJob) -> list[VideoSummary]:
