@@ -30,6 +30,9 @@ from longvil.tasks import (
     validate_task,
 )
 
+#: The Hugging Face Hub dataset repository of LongVILBench (``bench download``, ``hf://``).
+DEFAULT_REPO = "cq838/LongVILBench"
+
 __all__ = [
     "CONDITIONS",
     "MAX_ID_BYTES",

@@ -25,6 +25,7 @@ from urllib.parse import urlsplit, urlunsplit
 
 from pydantic import BaseModel, ValidationError
 
+from longvil.bench.dataset import DEFAULT_REPO
 from longvil.bench.hub_layout import (
     Layout,
     archives_for,
@@ -45,7 +46,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-DEFAULT_REPO = "cq838/LongVILBench"
 MIRROR_REPO = "TOWERMonster/LongVILBench"
 RECORD_FILE = ".longvil-download.json"
 HF_SCHEME = "hf://"

@@ -15,7 +15,7 @@ from longvil.errors import LongvilError
 
 
 def add_download(bsub: Any) -> None:
-    from longvil.bench.hub import DEFAULT_REPO
+    from longvil.bench.dataset import DEFAULT_REPO
 
     p = bsub.add_parser(
         "download",
