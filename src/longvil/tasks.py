@@ -138,9 +138,19 @@ def read_task_json(path: str | Path) -> dict[str, Any]:
     naming the file when it is missing, unreadable, not JSON or not an object."""
     path = Path(path)
     try:
-        data = read_json(path)
+        return read_json_object(path)
     except FileNotFoundError:
         raise DatasetError(path, "no such file") from None
+
+
+def read_json_object(path: Path) -> dict[str, Any]:
+    """A JSON object read strictly from ``path``: :class:`DatasetError` naming the file when it is
+    unreadable, not JSON or not an object; a missing file raises :class:`FileNotFoundError`, for
+    the caller to decide what absence means."""
+    try:
+        data = read_json(path)
+    except FileNotFoundError:
+        raise
     except OSError as exc:
         raise DatasetError(path, f"cannot read: {exc.strerror or exc}") from None
     except JsonInputError as exc:

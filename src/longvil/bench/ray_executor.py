@@ -35,14 +35,14 @@ from longvil.bench.ray_tasks import (
 )
 from longvil.bench.runner import (
     STAGING,
-    disk_full_error,
     publish_staged,
+    staging_error,
 )
 from longvil.bench.sample_types import SampleFn, SampleOutcome
 from longvil.bench.synth.jobs import RenderJob, VideoSummary
 from longvil.errors import ConfigError, LongvilError
 from longvil.extras import require
-from longvil.io_utils import atomic_write_bytes, child_path, is_disk_full, output_error
+from longvil.io_utils import atomic_write_bytes, child_path
 
 log = logging.getLogger(__name__)
 
@@ -194,10 +194,7 @@ class RayExecutor:
             staging.mkdir(parents=True, exist_ok=True)
             publish_staged(staging, target)
         except OSError as exc:
-            shutil.rmtree(staging, ignore_errors=True)
-            if is_disk_full(exc):
-                raise disk_full_error(pred_root, key, exc) from None
-            raise output_error(target, exc) from None
+            raise staging_error(exc, staging, pred_root, key, target) from None
         if not reply.used_driver_cache:
             self._seed_cache(reply, mapping)
         return reply.outcome

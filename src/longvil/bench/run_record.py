@@ -23,8 +23,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from longvil.errors import DatasetError
 from longvil.io_utils import atomic_write_json
-from longvil.jsonio import JsonInputError, read_json
 from longvil.redact import redact_argv, redact_json
+from longvil.tasks import read_json_object
 from longvil.version import __version__
 
 RUN_FILE = "run.json"
@@ -126,15 +126,9 @@ def read_run_record(pred_root: Path) -> RunRecord:
     a :class:`DatasetError` naming it, never silently replaced."""
     path = pred_root / RUN_FILE
     try:
-        data = read_json(path)
+        data = read_json_object(path)
     except FileNotFoundError:
         return RunRecord()
-    except OSError as exc:
-        raise DatasetError(path, f"cannot read: {exc.strerror or exc}") from None
-    except JsonInputError as exc:
-        raise DatasetError(path, exc.reason) from None
-    if not isinstance(data, dict):
-        raise DatasetError(path, f"expected a JSON object, found {type(data).__name__}")
     try:
         if "invocations" in data:
             return RunRecord.model_validate({"invocations": data["invocations"]})

@@ -96,6 +96,15 @@ def disk_full_error(pred_root: Path, key: str, exc: OSError) -> OutputError:
     return OutputError(f"{pred_root}: {exc.strerror or exc} (while writing {key})", 1)
 
 
+def staging_error(
+    exc: OSError, staging: Path, pred_root: Path, key: str, where: Path
+) -> OutputError:
+    """The error to raise for ``exc`` while filling or publishing ``key``'s staging folder, which
+    is removed: a full disk is the run's (:func:`disk_full_error`), anything else names ``where``."""
+    shutil.rmtree(staging, ignore_errors=True)
+    return disk_full_error(pred_root, key, exc) if is_disk_full(exc) else output_error(where, exc)
+
+
 def publish_staged(staging: Path, target: Path) -> None:
     """Replace ``target`` by ``staging`` without a moment where half of either is visible: an
     earlier folder (a recorded failure being retried) is first renamed aside, then removed."""
@@ -128,10 +137,7 @@ def _finish_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOut
         staging.parent.mkdir(parents=True, exist_ok=True)
         shutil.copytree(target, staging, copy_function=_link_or_copy)
     except OSError as exc:
-        shutil.rmtree(staging, ignore_errors=True)
-        if is_disk_full(exc):
-            raise disk_full_error(pred_root, key, exc) from None
-        raise output_error(staging, exc) from None
+        raise staging_error(exc, staging, pred_root, key, staging) from None
     try:
         fn.finish(sample, staging)  # type: ignore[attr-defined]
     except OSError as exc:
@@ -204,10 +210,7 @@ def _run_one(fn: SampleFn, sample: BenchSample, pred_root: Path) -> SampleOutcom
         publish_staged(staging, target)
     except OSError as exc:
         # A full disk is nobody's sample's fault: nothing is recorded, the sample stays to do.
-        shutil.rmtree(staging, ignore_errors=True)
-        if is_disk_full(exc):
-            raise disk_full_error(pred_root, key, exc) from None
-        raise output_error(target, exc) from None
+        raise staging_error(exc, staging, pred_root, key, target) from None
     return SampleOutcome(key, not error, calls, cost, seconds, error, kind)
 
 
