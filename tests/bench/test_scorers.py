@@ -5,6 +5,7 @@ what is not a scorer."""
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -141,3 +142,38 @@ def test_two_metrics_with_one_label_in_a_mode_are_refused() -> None:
         assert [s.label for s in scorers_for("official")] == ["EMA", "FSA", "SMS", "ES"]
     finally:
         METRICS.unregister("ema2")
+
+
+def _raises(task: Any, ctx: ScoreContext) -> float | None:
+    raise KeyError("code_lengths")
+
+
+def _out_of_range(task: Any, ctx: ScoreContext) -> float | None:
+    return 3.0
+
+
+@pytest.mark.parametrize(
+    "fn,message",
+    [
+        (_raises, r"metric 'BAD' on \S+ \(clean\) failed: KeyError: 'code_lengths'"),
+        (_out_of_range, r"metric 'BAD' on \S+ \(clean\) returned 3\.0; a score is None"),
+    ],
+)
+def test_a_failing_metric_is_one_clear_user_error(
+    tmp_path: Path,
+    sample_task: dict[str, Any],
+    capsys: pytest.CaptureFixture[str],
+    fn: Any,
+    message: str,
+) -> None:
+    """A plug-in scorer's bug ends ``eval`` with exit 2 and a line naming the metric and the
+    sample, not with a traceback presented as longvil's internal error."""
+    data, pred = _tree(tmp_path, sample_task, sample_task["code"])
+    METRICS.register("bad", Scorer("BAD", ("strict",), fn, "a broken plug-in"))
+    try:
+        assert main(["eval", "--data", str(data), "--pred", str(pred)]) == 2
+    finally:
+        METRICS.unregister("bad")
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert "Traceback" not in err

@@ -24,7 +24,7 @@ import numpy as np
 from longvil.bench.dataset import BenchSample, TaskSample
 from longvil.bench.outcomes import Reference as Reference
 from longvil.bench.outcomes import StrictOutcome as StrictOutcome
-from longvil.bench.scorers import ScoreContext, scorers_for
+from longvil.bench.scorers import ScoreContext, apply_scorer, scorers_for
 from longvil.domain import Action
 from longvil.errors import DatasetError, ProgramError
 from longvil.predictions import RESULT_FILE as RESULT_FILE
@@ -244,7 +244,7 @@ def score_sample(
     ctx = ScoreContext(sample, mode, pred_path, ref, status, strict, official)
     scores: dict[str, float | None] = {}
     for scorer in scorers_for(mode):
-        value = scorer.score(task, ctx)
+        value = apply_scorer(scorer, task, ctx)
         if value is not None or not scorer.optional:  # an optional one only where it applies
             scores[scorer.label] = value
     return SampleScore(

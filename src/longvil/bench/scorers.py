@@ -182,6 +182,22 @@ for _name, _scorer in _BUILTINS.items():
     METRICS.register(_name, _scorer)
 
 
+def apply_scorer(scorer: Scorer, task: TaskSample, ctx: ScoreContext) -> float | None:
+    """``scorer``'s value on one sample, checked: a scorer that raises, or returns something other
+    than ``None`` or a number in [0, 1], is a :class:`~longvil.errors.ConfigError` naming the
+    metric and the sample (a plug-in's bug is reported as such, not as longvil's crash)."""
+    where = f"metric {scorer.label!r} on {task.id} ({ctx.sample.condition})"
+    try:
+        value = scorer.score(task, ctx)
+    except Exception as exc:
+        raise ConfigError(f"{where} failed: {type(exc).__name__}: {exc}") from exc
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+        raise ConfigError(f"{where} returned {value!r}; a score is None or a number in [0, 1]")
+    return value
+
+
 # --------------------------------------------------------------------------------------------
 # Columns
 
@@ -223,6 +239,7 @@ __all__ = [
     "METRICS",
     "ScoreContext",
     "Scorer",
+    "apply_scorer",
     "execution_success",
     "order_columns",
     "scorers_for",
