@@ -324,7 +324,7 @@ DEFAULT_ROBOT = "panda-sim"
 #: the target is a :data:`RobotFactory`, e.g. a ``@contextmanager`` function of the task
 #: (docs/extending.md)
 ROBOTS: Registry[RobotFactory] = Registry("robot", "longvil.robots", check=callable_entry("robot"))
-ROBOTS.register(DEFAULT_ROBOT, "longvil.sim.execute:open_panda")
+ROBOTS.register(DEFAULT_ROBOT, "longvil.sim.panda_scene:open_panda")
 
 
 @contextmanager

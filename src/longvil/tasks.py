@@ -160,6 +160,15 @@ def read_json_object(path: Path) -> dict[str, Any]:
     return data
 
 
+def check_positions(task: TaskSample, path: str | Path | None = None) -> None:
+    """A :class:`DatasetError` (naming ``path``, or the task's id) unless every object of the
+    task has a table position: what a scene is built from."""
+    missing = [o for o in task.object_list if o not in task.positions]
+    if missing:
+        where = task.id if path is None else path
+        raise DatasetError(where, f"no position for {', '.join(missing)}", "positions")
+
+
 def validate_task(data: dict[str, Any], path: str | Path = "<sample>") -> TaskSample:
     path = Path(path)
     try:

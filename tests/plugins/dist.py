@@ -80,11 +80,19 @@ def install_example_plugin(
 
 
 def run_longvil(
-    site: Path, *args: str | Path, cwd: Path | None = None, timeout: float = 300
+    site: Path,
+    *args: str | Path,
+    cwd: Path | None = None,
+    timeout: float = 300,
+    block: str = "",
 ) -> subprocess.CompletedProcess[str]:
-    """``python -m longvil ARGS`` in a fresh interpreter with ``site`` on its ``PYTHONPATH``."""
+    """``python -m longvil ARGS`` in a fresh interpreter with ``site`` on its ``PYTHONPATH``;
+    ``block``: packages made unimportable there (``tests/no_extras``), e.g. ``"pybullet"``."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("LONGVIL_")}
     env["PYTHONPATH"] = os.pathsep.join([str(site), str(REPO)])
+    if block:
+        env["PYTHONPATH"] = os.pathsep.join([str(REPO / "tests" / "no_extras"), env["PYTHONPATH"]])
+        env["LONGVIL_BLOCK_IMPORTS"] = block
     env["LONGVIL_CACHE_DIR"] = str(site.parent / "cache")
     return subprocess.run(
         [sys.executable, "-m", "longvil", *map(str, args)],

@@ -164,8 +164,9 @@ def test_a_robot(site: Path, tmp_path: Path) -> None:
     program = tmp_path / "Result.json"
     program.write_text(json.dumps({"action_sequences": [], "code": task["code"]}), "utf-8")
     out = tmp_path / "execution.json"
+    # without the sim extra: PyBullet is for the simulated Panda only
     proc = ok(run_longvil(site, "execute", "--task", TASK, "--program", program, "--robot",
-                          "example-robot", "--json", out, "--no-progress"))  # fmt: skip
+                          "example-robot", "--json", out, "--no-progress", block="pybullet"))  # fmt: skip
     result = read(out)
     assert result["ok"] is True and result["matches_symbolic"] is True, result
     assert "kinematic example robot: no physics" in result["warnings"]
@@ -173,6 +174,8 @@ def test_a_robot(site: Path, tmp_path: Path) -> None:
     video = run_longvil(site, "execute", "--task", TASK, "--program", program, "--robot",
                         "example-robot", "--video", tmp_path / "run.mp4")  # fmt: skip
     assert video.returncode == 2 and "only of the simulated Panda" in video.stderr
+    panda = run_longvil(site, "execute", "--task", TASK, "--program", program, block="pybullet")
+    assert panda.returncode == 2 and "pip install 'longvil[sim]'" in panda.stderr, panda.stderr
 
 
 @pytest.mark.slow  # two CLI runs in fresh interpreters

@@ -81,9 +81,11 @@ def run_execute(args: argparse.Namespace) -> int:
     for option, path in (("--video", video), ("--json", args.json)):
         if path is not None:
             check_output_file(path, option)
-    require(
+    from longvil.robot import DEFAULT_ROBOT
+
+    require(  # PyBullet only for the simulated Panda: another robot brings its own driver
         "longvil execute",
-        "longvil.sim._pybullet",
+        *(("longvil.sim._pybullet",) if args.robot == DEFAULT_ROBOT else ()),
         *(("imageio_ffmpeg",) if video is not None else ()),
     )
     from longvil.execution_step import print_execution

@@ -33,9 +33,9 @@ which the physics would scatter before the first action.
 from __future__ import annotations
 
 import math
+import sys
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -47,7 +47,6 @@ from longvil.errors import (
     LongvilError,
     PreconditionError,
     ProgramError,
-    SimulationError,
 )
 from longvil.predictions import PredictionUnreadable, prediction_blocks
 from longvil.program.compile import interpret_prefix
@@ -61,10 +60,7 @@ from longvil.robot import (
     open_robot,
     robot_problems,
 )
-from longvil.sim._pybullet import pb
-from longvil.sim.panda import Panda, Touch
-from longvil.sim.scene import build_scene
-from longvil.tasks import TaskSample, read_task_json, validate_task
+from longvil.tasks import TaskSample, check_positions, read_task_json, validate_task
 from longvil.world.strict import (
     POSITION_TOLERANCE,
     StrictWorld,
@@ -74,7 +70,7 @@ from longvil.world.strict import (
 )
 
 if TYPE_CHECKING:
-    from longvil.sim.execution_video import ExecutionVideo
+    from longvil.sim.panda import Touch
 
 
 @dataclass(frozen=True)
@@ -196,12 +192,6 @@ def _clone(world: StrictWorld) -> StrictWorld:
     return new
 
 
-def _check_positions(task: TaskSample) -> None:
-    missing = [o for o in task.object_list if o not in task.positions]
-    if missing:
-        raise DatasetError(task.id, f"no position for {', '.join(missing)}", "positions")
-
-
 #: Footprints may touch and overlap this much (m, along both axes) — published positions are
 #: rounded to the centimetre; more is two objects in one place.
 OVERLAP_TOLERANCE = 0.01
@@ -252,9 +242,7 @@ def load_execution_task(path: str | Path) -> TaskSample:
         except ValueError as exc:
             raise DatasetError(path, str(exc), "object_list") from None
     task = validate_task(data, path)
-    missing = [o for o in task.object_list if o not in task.positions]
-    if missing:
-        raise DatasetError(path, f"no position for {', '.join(missing)}", "positions")
+    check_positions(task, path)
     problem = scene_problem(task)
     if problem is not None:
         raise DatasetError(path, problem, "positions")
@@ -308,7 +296,7 @@ def execute_program(
     default (``None`` or ``"panda-sim"``) the simulated Panda on a PyBullet scene built from the
     task's ``positions``.  A video is recorded only of the simulated Panda.
     """
-    _check_positions(task)
+    check_positions(task)
     t0 = time.perf_counter()
     if isinstance(robot, str) and robot != DEFAULT_ROBOT:
         if video is not None:
@@ -321,9 +309,10 @@ def execute_program(
             raise TypeError(f"{type(robot).__name__} is not a Robot: {'; '.join(problems)}")
         if video is not None:
             raise ConfigError("a video is recorded only of the simulated Panda (robot=None)")
-        touches = robot.touches if isinstance(robot, Panda) else []
-        return _walk(task, program, robot, touches, on_action, t0)
-    with _panda_scene(task, video, size, fps) as (panda, recorder):
+        return _walk(task, program, robot, _touches_of(robot), on_action, t0)
+    from longvil.sim.panda_scene import panda_scene  # PyBullet: only for the simulated Panda
+
+    with panda_scene(task, video, size, fps) as (panda, recorder):
         if recorder is not None:
             recorder.still(panda, 0.6)
         result = _walk(task, program, panda, panda.touches, on_action, t0)
@@ -334,39 +323,11 @@ def execute_program(
     return result
 
 
-@contextmanager
-def _panda_scene(
-    task: TaskSample,
-    video: str | Path | None = None,
-    size: tuple[int, int] = (480, 270),
-    fps: float = 24.0,
-) -> Iterator[tuple[Panda, ExecutionVideo | None]]:
-    """The simulated Panda at the task's scene (settled), and the recorder of its video."""
-    from longvil.sim.execution_video import ExecutionVideo
-
-    client = pb.connect(pb.DIRECT)
-    if client < 0:  # pragma: no cover - PyBullet failure
-        raise SimulationError("cannot start a PyBullet client")
-    recorder: ExecutionVideo | None = None
-    try:
-        scene = build_scene(client, task)
-        if video is not None:
-            recorder = ExecutionVideo(Path(video), client, size, fps)
-        panda = Panda(scene, visual=recorder is not None, on_step=recorder)
-        panda.settle()
-        yield panda, recorder
-    finally:
-        if recorder is not None:
-            recorder.close()
-        pb.disconnect(client)
-
-
-@contextmanager
-def open_panda(task: TaskSample) -> Iterator[Panda]:
-    """``panda-sim``: the simulated Franka Panda at the task's scene (PyBullet, no window)."""
-    _check_positions(task)
-    with _panda_scene(task) as (panda, _):
-        yield panda
+def _touches_of(robot: Robot[Any]) -> list[Touch]:
+    """The simulated Panda's record of what its fingers touched; nothing for any other robot (a
+    robot given by the caller is a Panda only if the Panda's module was ever imported)."""
+    panda = sys.modules.get("longvil.sim.panda")
+    return list(robot.touches) if panda is not None and isinstance(robot, panda.Panda) else []
 
 
 def _walk(
