@@ -82,3 +82,26 @@ def test_the_documented_session_runs_as_written(tmp_path: Path) -> None:
     }
     assert (run / "keyframes" / "speed_plot.png").is_file()
     assert "Against the ground truth" in (run / "report.html").read_text(encoding="utf-8")
+
+
+def test_the_api_and_the_command_line_share_the_video_defaults() -> None:
+    """``synthesize``/``execute`` default to the formats ``longvil synth``/``execute`` use
+    (:mod:`longvil.video_formats`), and ``synthesize`` takes every option of the generator but
+    the task-length cap (``photometric`` included)."""
+    import inspect
+
+    from longvil import api
+    from longvil.bench.synth.generate import SynthOptions
+    from longvil.cli import build_parser
+    from longvil.video_formats import DEMONSTRATION, EXECUTION
+
+    parser = build_parser()
+    synth = parser.parse_args(["synth", "--out", "x", "--tasks", "1", "--seed", "1"])
+    execute = parser.parse_args(["execute", "--task", "t.json", "--program", "p.json"])
+    assert (synth.size, synth.fps) == (DEMONSTRATION.size, DEMONSTRATION.fps) == ((640, 360), 30)
+    assert (execute.size, execute.fps) == (EXECUTION.size, EXECUTION.fps) == ((480, 270), 24)
+    params = inspect.signature(api.synthesize).parameters
+    assert (params["size"].default, params["fps"].default) == (synth.size, synth.fps)
+    assert set(SynthOptions.__dataclass_fields__) - {"max_actions"} <= set(params)
+    params = inspect.signature(api.execute).parameters
+    assert (params["size"].default, params["fps"].default) == (execute.size, execute.fps)

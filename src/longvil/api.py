@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from longvil.video_formats import DEMONSTRATION, EXECUTION
+
 if TYPE_CHECKING:
     from longvil.agent.records import PlanDocument, Trace
     from longvil.bench.dataset import BenchSample, TaskSample
@@ -179,20 +181,24 @@ def synthesize(
     levels: Sequence[int] = (1, 2, 3),
     render: bool = True,
     conditions: Sequence[str] = ("clean", "complex"),
-    size: tuple[int, int] = (640, 360),
-    fps: float = 30.0,
+    size: tuple[int, int] = DEMONSTRATION.size,
+    fps: float = DEMONSTRATION.fps,
     jobs: int = 1,
     progress: bool = False,
+    photometric: bool = False,
 ) -> SynthResult:
     """Generate a synthetic LongVILBench of ``tasks`` tasks under ``out`` (as ``longvil synth``):
     valid tasks in the published layout, their demonstrations rendered with a simulated hand
-    (``render=False``: ground truth only).  Needs the ``sim`` extra to render."""
+    (``render=False``: ground truth only; ``photometric``: the complex videos also vary white
+    balance, light colour temperature, exposure and gamma, docs/synthetic.md).  Needs the
+    ``sim`` extra to render."""
     from longvil.bench.synth.generate import SynthOptions, generate
 
     return generate(
         SynthOptions(
             out=Path(out), tasks=tasks, seed=seed, levels=tuple(levels), render=render,
             conditions=tuple(conditions), size=size, fps=fps, jobs=jobs, progress=progress,
+            photometric=photometric,
         )
     )  # fmt: skip
 
@@ -202,8 +208,8 @@ def execute(
     program: str | Path,
     *,
     video: str | Path | None = None,
-    size: tuple[int, int] = (480, 270),
-    fps: float = 24.0,
+    size: tuple[int, int] = EXECUTION.size,
+    fps: float = EXECUTION.fps,
     progress: bool = False,
 ) -> Execution:
     """Run a robot program on a simulated Franka Panda (PyBullet), as ``longvil execute``.

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 from longvil.bench.scorers import EXECUTION_FILE
 from longvil.errors import DatasetError, LongvilError
 from longvil.io_utils import atomic_write_text
+from longvil.video_formats import EXECUTION
 
 if TYPE_CHECKING:
     from longvil.bench.dataset import BenchSample, TaskSample
@@ -74,8 +75,8 @@ def execute_file(
     program: Path,
     *,
     video: Path | None = None,
-    size: tuple[int, int] = (480, 270),
-    fps: float = 24.0,
+    size: tuple[int, int] = EXECUTION.size,
+    fps: float = EXECUTION.fps,
     progress: bool = True,
     robot: str = "panda-sim",
 ) -> Execution:

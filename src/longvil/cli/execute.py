@@ -6,11 +6,12 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from longvil import cli_types as num
+from longvil.cli.options import add_video_options
 from longvil.cli.parser import Subparsers
 from longvil.errors import LongvilError
 from longvil.extras import require
 from longvil.outpaths import check_output_file, writing
+from longvil.video_formats import EXECUTION
 
 if TYPE_CHECKING:
     from longvil.sim.execute import Execution
@@ -46,15 +47,7 @@ def add_execute(sub: Subparsers) -> None:
         metavar="NAME",
         help="the robot: panda-sim (default, the simulated Panda) or a plug-in's (docs/extending.md)",
     )
-    p.add_argument("--no-render", action="store_true", help="render nothing (no video)")
-    p.add_argument(
-        "--size",
-        type=num.frame_size,
-        default=(480, 270),
-        metavar="WxH",
-        help="video size (480x270)",
-    )
-    p.add_argument("--fps", type=num.fps, default=24.0, metavar="F", help="video frame rate (24)")
+    add_video_options(p, EXECUTION, noun="video", no_render="render nothing (no video)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
     p.set_defaults(handler=run_execute)
 

@@ -28,6 +28,7 @@ from pydantic.fields import FieldInfo
 from longvil import cli_types as num
 from longvil.config import GROUPS, Cli, PipelineConfig
 from longvil.errors import ConfigError
+from longvil.video_formats import VideoFormat
 
 DATA_HELP = "benchmark root, or hf://owner/name[@REV] (fetched from the Hub on first use)"
 
@@ -228,3 +229,22 @@ def add_selection(
             metavar="1,2,3",
             help=levels_help,
         )
+
+
+def add_video_options(
+    p: argparse.ArgumentParser, fmt: VideoFormat, *, noun: str, no_render: str
+) -> None:
+    """``--no-render``, ``--size WxH`` and ``--fps F`` with ``fmt``'s defaults (``execute``'s
+    execution video, ``synth``'s demonstrations: :mod:`longvil.video_formats`)."""
+    p.add_argument("--no-render", action="store_true", help=no_render)
+    p.add_argument(
+        "--size",
+        type=num.frame_size,
+        default=fmt.size,
+        metavar="WxH",
+        help=f"{noun} size ({fmt.size_text})",
+    )
+    rate = "video frame rate" if noun == "video" else "frame rate"
+    p.add_argument(
+        "--fps", type=num.fps, default=fmt.fps, metavar="F", help=f"{rate} ({fmt.fps_text})"
+    )

@@ -7,9 +7,10 @@ from pathlib import Path
 
 from longvil import cli_types as num
 from longvil.bench.executor_options import add_executor_options, executor_from_args
-from longvil.cli.options import add_selection
+from longvil.cli.options import add_selection, add_video_options
 from longvil.cli.parser import Subparsers
 from longvil.outpaths import check_output_dir
+from longvil.video_formats import DEMONSTRATION
 
 
 def add_synth(sub: Subparsers) -> None:
@@ -39,15 +40,7 @@ def add_synth(sub: Subparsers) -> None:
         metavar="N",
         help="longest task (default 18; more stretches level 3 for long-horizon studies)",
     )
-    p.add_argument("--no-render", action="store_true", help="ground truth only, no videos")
-    p.add_argument(
-        "--size",
-        type=num.frame_size,
-        default=(640, 360),
-        metavar="WxH",
-        help="frame size (640x360)",
-    )
-    p.add_argument("--fps", type=num.fps, default=30.0, metavar="F", help="frame rate (30)")
+    add_video_options(p, DEMONSTRATION, noun="frame", no_render="ground truth only, no videos")
     p.add_argument("--jobs", type=num.jobs, default=1, metavar="N", help="render processes (1)")
     add_executor_options(p)
     p.add_argument(

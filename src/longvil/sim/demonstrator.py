@@ -32,6 +32,7 @@ from longvil.domain import Action, Op
 from longvil.sim.catalog import ObjectSpec
 from longvil.sim.hand import HOME_Y, HOME_Z, HandPose
 from longvil.sim.physical import Effect, PhysicalWorld
+from longvil.video_formats import DEMONSTRATION
 
 Vec3 = tuple[float, float, float]
 DwellKind = Literal["grasp", "release"]
@@ -303,7 +304,7 @@ def plan_demonstration(
     drawer_open: bool,
     actions: Sequence[Action],
     rng: np.random.Generator,
-    fps: float = 30.0,
+    fps: float = DEMONSTRATION.fps,
     timing: Timing | None = None,
 ) -> Demonstration:
     """The frame-by-frame demonstration of ``actions`` from the given initial scene."""

@@ -61,6 +61,7 @@ from longvil.robot import (
     robot_problems,
 )
 from longvil.tasks import TaskSample, check_positions, read_task_json, validate_task
+from longvil.video_formats import EXECUTION
 from longvil.world.strict import (
     POSITION_TOLERANCE,
     StrictWorld,
@@ -283,8 +284,8 @@ def execute_program(
     program: str,
     *,
     video: str | Path | None = None,
-    size: tuple[int, int] = (480, 270),
-    fps: float = 24.0,
+    size: tuple[int, int] = EXECUTION.size,
+    fps: float = EXECUTION.fps,
     on_action: StepCallback | None = None,
     robot: Robot[Any] | str | None = None,
 ) -> Execution:

@@ -16,6 +16,7 @@ from longvil.sim._pybullet import pb
 from longvil.sim.panda import Panda
 from longvil.sim.scene import build_scene
 from longvil.tasks import TaskSample, check_positions
+from longvil.video_formats import EXECUTION
 
 if TYPE_CHECKING:
     from longvil.sim.execution_video import ExecutionVideo
@@ -25,8 +26,8 @@ if TYPE_CHECKING:
 def panda_scene(
     task: TaskSample,
     video: str | Path | None = None,
-    size: tuple[int, int] = (480, 270),
-    fps: float = 24.0,
+    size: tuple[int, int] = EXECUTION.size,
+    fps: float = EXECUTION.fps,
 ) -> Iterator[tuple[Panda, ExecutionVideo | None]]:
     """The simulated Panda at the task's scene (settled), and the recorder of its video."""
     from longvil.sim.execution_video import ExecutionVideo

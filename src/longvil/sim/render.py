@@ -34,12 +34,13 @@ from longvil.sim.demonstrator import Demonstration, FrameState
 from longvil.sim.hand import HandProxy
 from longvil.sim.photometric import Photometric
 from longvil.sim.scene import TABLE_RGBA, Scene
+from longvil.video_formats import DEMONSTRATION
 
 Vec3 = tuple[float, float, float]
 ConditionName = Literal["clean", "complex"]
 
-DEFAULT_SIZE = (640, 360)
-DEFAULT_FPS = 30.0
+DEFAULT_SIZE = DEMONSTRATION.size
+DEFAULT_FPS = DEMONSTRATION.fps
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from longvil.bench.synth.writer import dumps, dwell_name, task_dir, video_name, 
 from longvil.errors import ConfigError
 from longvil.io_utils import atomic_write_text
 from longvil.version import __version__
+from longvil.video_formats import DEMONSTRATION
 
 if TYPE_CHECKING:
     from longvil.bench.executors import Executor
@@ -44,8 +45,8 @@ class SynthOptions:
     max_actions: int = DEFAULT_MAX_ACTIONS
     render: bool = True
     conditions: tuple[str, ...] = ("clean", "complex")
-    size: tuple[int, int] = (640, 360)
-    fps: float = 30.0
+    size: tuple[int, int] = DEMONSTRATION.size
+    fps: float = DEMONSTRATION.fps
     jobs: int = 1
     progress: bool = True
     #: vary the complex condition's white balance, light colour temperature, exposure and gamma
