@@ -42,8 +42,9 @@ class Imitation:
     out: Path
     #: ``Result.json``: the plan in the paper's words and one code block per step
     result: dict[str, list[str]]
-    plan: PlanDocument
-    trace: Trace
+    #: LongVIL's plan with its verdicts and its trace; ``None`` for a baseline method
+    plan: PlanDocument | None
+    trace: Trace | None
 
     @property
     def action_sequences(self) -> list[str]:
@@ -87,17 +88,20 @@ def imitate(
     its ``object_list`` is used, and the report then also shows the diff against its ground
     truth.  ``backend`` is ``vision`` (offline, no model), ``openai`` (any OpenAI-compatible
     server: ``model``, ``base_url``; the key comes from the environment), ``replay`` or
-    ``scripted``; ``config`` (a :class:`~longvil.config.PipelineConfig`) replaces all of these.
+    ``scripted``; ``config`` (a :class:`~longvil.config.PipelineConfig`) replaces all of these,
+    and its ``method`` picks any registered method (a baseline: ``plan`` and ``trace`` are
+    ``None``).
 
     Writes ``Result.json``, ``plan.json``, ``program.py``, ``trace.json``, ``keyframes/`` and
     ``report.html`` into ``out``, published whole (a failed run leaves ``failure.json`` and the
     trace, and raises).
     """
-    from longvil.agent.pipeline import Pipeline, read_object_list
-    from longvil.agent.pipeline import imitate as run_pipeline
+    from longvil.agent.pipeline import read_object_list
     from longvil.config import Ablation, PipelineConfig, ReflectionConfig, VLMOptions
     from longvil.errors import ConfigError
     from longvil.harness.report import write_report
+    from longvil.jsonio import read_json
+    from longvil.methods import get_method
     from longvil.run_folder import staged_run
 
     if objects is None:
@@ -110,16 +114,17 @@ def imitate(
             reflection=ReflectionConfig(ablation=Ablation(ablation)),
             vlm=VLMOptions(model=model, base_url=base_url),
         )
+    method = get_method(config.method, config)  # as the command line: fails before any work
     out = Path(out)
     sample = _task_or_none(task)
     with staged_run(out) as stage:
         try:
-            res = run_pipeline(
-                Path(video), list(objects), stage, pipeline=Pipeline(config, progress=progress)
-            )
+            run = method.imitate(Path(video), list(objects), stage, progress=progress)
         finally:
             write_report(stage, sample, location=out)
-    return Imitation(out, res.result, res.plan, res.trace)
+    if run.result is not None:
+        return Imitation(out, run.result.result, run.result.plan, run.result.trace)
+    return Imitation(out, read_json(out / "Result.json"), None, None)
 
 
 def _task_or_none(task: str | Path | None) -> TaskSample | None:

@@ -170,3 +170,23 @@ def test_the_installed_command_in_a_fresh_process(env: Path, tmp_path: Path) -> 
     assert proc.returncode == 0, proc.stderr
     assert "gpt4v: 3 step(s)" in proc.stdout and "model calls: 3" in proc.stdout
     assert result_actions(out) == GPT4V_ACTIONS
+
+
+def test_the_python_api_runs_a_baseline_as_the_command_line_does(env: Path, tmp_path: Path) -> None:
+    """``longvil.imitate(config=PipelineConfig(method="gpt4v", ...))`` goes through the method
+    registry as ``longvil imitate --method gpt4v`` does: same calls, same Result.json, no
+    LongVIL plan or trace on the returned value."""
+    import longvil
+    from longvil.config import PipelineConfig, VLMOptions
+
+    out = tmp_path / "api"
+    with ChatServer(gpt4v_responder) as server:
+        config = PipelineConfig(
+            method="gpt4v", backend="openai", vlm=VLMOptions(base_url=server.url, backoff_s=0.01)
+        )
+        run = longvil.imitate(VIDEO, OBJECTS_ARG.split(","), out, config=config)
+        assert server.roles() == ["gpt4v.video", "gpt4v.scene", "gpt4v.planner"]
+    assert run.plan is None and run.trace is None
+    assert run.result == read_json(out / "Result.json")
+    assert result_actions(out) == GPT4V_ACTIONS
+    assert run.report.is_file() and read_json(out / "trace.json")["method"] == "gpt4v"
