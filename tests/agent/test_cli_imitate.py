@@ -183,6 +183,13 @@ def test_warm_cache_makes_no_http_call(env: Path, tmp_path: Path) -> None:
                 main(args(server, tmp_path / out, "--ablation", "A", "--temperature", "0.7")) == 0
             )
         assert server.count() == 2
+    # every call's trace entry says what it was sampled with
+    entries = json.loads((tmp_path / "d" / "trace.json").read_text())["entries"]
+    calls = [e for e in entries if e.get("request_hash")]
+    assert calls and all(e["temperature"] == 0.7 and "top_p" not in e for e in calls), calls
+    assert all(isinstance(e["max_tokens"], int) for e in calls)
+    entries = json.loads((tmp_path / "b" / "trace.json").read_text())["entries"]
+    assert all(e["temperature"] == 0.0 for e in entries if e.get("request_hash"))
 
 
 def test_429_then_success_is_retried(env: Path, tmp_path: Path) -> None:

@@ -182,7 +182,8 @@ class _VLMRole:
             tags={"steps": ",".join(str(s) for s in steps)} if steps else {},
         )
         reply = self.vlm.complete(request)
-        return reply, CallInfo.of(reply, request, self.vlm.endpoint)
+        # the sampling the call was made with, in its trace entry (what a rerun must match)
+        return reply, CallInfo.of(reply, request, self.vlm.endpoint, sampling=True)
 
 
 class VLMGetPlan(_VLMRole):
