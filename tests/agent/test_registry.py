@@ -230,3 +230,23 @@ def test_entry_points_a_role_table_and_the_older_hook(
     finally:
         for name in [m for m in sys.modules if m.startswith("longvil_example_plugin")]:
             del sys.modules[name]
+
+
+def test_a_plugin_that_fails_to_load_is_the_error_of_the_run_that_asks_for_it(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """The run names the plug-in's own failure before any work (not "unknown backend"), once,
+    and a broken plug-in does not stop the other backends from being listed."""
+    reg = Registry()
+    reg.tables.register("broken", "tests.agent.no_such_module:ROLES")
+    pipeline = Pipeline(PipelineConfig(backend="broken"), registry=reg)
+    with caplog.at_level("WARNING"), pytest.raises(ConfigError) as err:
+        pipeline.check_backends()
+    msg = str(err.value)
+    assert msg.startswith("backend 'broken' is not available (cannot import"), msg
+    assert "tests.agent.no_such_module" in msg
+    assert not caplog.records  # the error is said once, by the run
+    assert "openai" in reg.providers("GetPlan") and "broken" not in reg.providers("GetPlan")
+    ctx = BackendContext("broken", PipelineConfig())
+    with pytest.raises(ConfigError, match="backend 'broken' is not available"):
+        reg.create("broken", "GetPlan", ctx)

@@ -143,13 +143,8 @@ class Pipeline:
             wanted.append("SelectKeyframes")
         for role in wanted:
             name = self.config.role_backend(role)
-            if not self.registry.has(name):
-                valid = ", ".join(self.registry.providers(role))
-                raise ConfigError(f"unknown backend {name!r} (valid for {role}: {valid})")
             if not self.registry.has(name, role):
-                raise ConfigError(
-                    f"backend {name!r} does not provide {role} (it provides: {', '.join(self.registry.roles_of(name))})"
-                )
+                raise self.registry.why_missing(name, role)
 
     def keyframes(
         self,

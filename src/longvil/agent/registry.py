@@ -193,8 +193,8 @@ class Registry:
         if backend in self.tables:  # an entry point (or a lazy reference)
             try:
                 self.tables.get(backend)
-            except ConfigError as exc:  # a broken plug-in must not break other backends
-                log.warning("%s", exc)
+            except ConfigError as exc:  # a broken plug-in must not break other backends;
+                log.debug("%s", exc)  # it is the error of the run that asks for it
                 self._plugin_errors[backend] = exc
             return
         if backend in VLM_PROVIDERS and _VLM_ROLES:  # the seven VLM roles over its model
@@ -230,24 +230,30 @@ class Registry:
             return False
         return role is None or role in self._table(backend)
 
-    def create(self, backend: str, role: str, ctx: BackendContext) -> Any:
-        if not self._known(backend):
-            if backend in self._plugin_errors:  # a plug-in that failed to load: say why
-                raise self._plugin_errors[backend]
-            if backend in self._import_errors:  # a built-in backend whose extra is missing
-                from longvil.extras import missing_extra
-
-                err = missing_extra(self._import_errors[backend], f"the {backend} backend")
-                if err is not None:
-                    raise err
-            valid = ", ".join(self.providers(role))
-            raise ConfigError(f"unknown backend {backend!r} (valid for {role}: {valid})")
-        factory = self._table(backend).get(role)
-        if factory is None:
+    def why_missing(self, backend: str, role: str) -> ConfigError:
+        """The error for a ``backend`` that cannot answer ``role``: the plug-in's own load
+        failure, the missing extra of a built-in one, "unknown backend" with the valid names,
+        or "does not provide" with the roles it has."""
+        if self._known(backend):
             offers = ", ".join(self.roles_of(backend))
-            raise ConfigError(
+            return ConfigError(
                 f"backend {backend!r} does not provide {role} (it provides: {offers})"
             )
+        if backend in self._plugin_errors:  # a plug-in that failed to load: say why
+            return self._plugin_errors[backend]
+        if backend in self._import_errors:  # a built-in backend whose extra is missing
+            from longvil.extras import missing_extra
+
+            err = missing_extra(self._import_errors[backend], f"the {backend} backend")
+            if err is not None:
+                return err
+        valid = ", ".join(self.providers(role))
+        return ConfigError(f"unknown backend {backend!r} (valid for {role}: {valid})")
+
+    def create(self, backend: str, role: str, ctx: BackendContext) -> Any:
+        factory = self._table(backend).get(role) if self._known(backend) else None
+        if factory is None:
+            raise self.why_missing(backend, role)
         impl = factory(ctx)
         problems = role_problems(impl, role)
         if problems:
