@@ -112,7 +112,7 @@ def _white_candidates(
     hsv: Image, table: Mask, min_area: int, config: DetectConfig = SCENE_DEFAULTS.detect
 ) -> list[Blob]:
     c = config
-    w = whiteness(hsv)
+    w = whiteness(hsv, c.whiteness_sat_weight)
     inside = table & (hsv[..., 1] < c.white_sat_max_hsv)
     if not inside.any():
         return []
@@ -152,7 +152,7 @@ def _white_tophat_candidates(
     import cv2
 
     c = config
-    w = np.clip(whiteness(hsv), 0, 255).astype(np.uint8)
+    w = np.clip(whiteness(hsv, c.whiteness_sat_weight), 0, 255).astype(np.uint8)
     k = max(c.tophat_window_min_px, (hsv.shape[1] // c.tophat_window_frac) | 1)
     se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
     hat = w.astype(np.float32) - cv2.morphologyEx(w, cv2.MORPH_OPEN, se).astype(np.float32)

@@ -205,11 +205,11 @@ def color_mask(hsv: Image, app: Appearance) -> Mask:
     return m
 
 
-def whiteness(hsv: Image) -> npt.NDArray[np.float32]:
-    """High for bright, unsaturated pixels."""
-    out: npt.NDArray[np.float32] = hsv[..., 2].astype(np.float32) - 2.0 * hsv[..., 1].astype(
-        np.float32
-    )
+def whiteness(hsv: Image, sat_weight: float) -> npt.NDArray[np.float32]:
+    """High for bright, unsaturated pixels: value − ``sat_weight`` × saturation
+    (``DetectConfig.whiteness_sat_weight``)."""
+    v = hsv[..., 2].astype(np.float32)
+    out: npt.NDArray[np.float32] = v - np.float32(sat_weight) * hsv[..., 1].astype(np.float32)
     return out
 
 

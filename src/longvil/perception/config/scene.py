@@ -148,6 +148,11 @@ class DetectConfig(_Group):
     white_sat_max_hsv: float = Field(
         60.0, description="Most saturation of a white (or grey) object's pixels."
     )
+    whiteness_sat_weight: float = Field(
+        2.0, ge=0, description="Whiteness of a pixel is its value minus this many times its "
+        "saturation (bright and unsaturated is white); origin not recorded (first backend "
+        "commit ab50ba9)."
+    )  # fmt: skip
     white_margin_min: float = Field(
         12.0, description="Least whiteness above the table's median for a white object's pixel."
     )
