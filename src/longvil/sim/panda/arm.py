@@ -146,7 +146,6 @@ class Arm:
         self.released: set[tuple[int, int | None]] = set()
         self.finger_target = [FINGER_MAX, FINGER_MAX]
         self.finger_force = GRIP_FORCE
-        self.dropping = False
         self.q_cmd = np.asarray(HOME_Q, dtype=np.float64)
         for j, v in zip(ARM_JOINTS, HOME_Q, strict=True):
             pb.resetJointState(self.body, j, v, physicsClientId=self.client)

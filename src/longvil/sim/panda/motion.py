@@ -294,16 +294,22 @@ def first_reachable(arm: Arm, plans: list[tuple[Mat, float]], what: str) -> tupl
 
 
 def travel(
-    arm: Arm, goal: Mat, label: str, opening: float, allow_down: set[tuple[int, int | None]]
+    arm: Arm,
+    goal: Mat,
+    label: str,
+    opening: float,
+    allow_down: set[tuple[int, int | None]],
+    *,
+    drop: bool = False,
 ) -> None:
     """Up to a hover height that clears everything along the way, across, down to ``goal``
     (``opening`` > 0: open the fingers that far on the way; ``allow_down``: what the descent
-    may touch)."""
+    may touch; ``drop``: the goal is a release over a container's rim)."""
     start = arm.tool_pose()
     p0, p1 = start[:3, 3], goal[:3, 3]
     below = arm.lowest_below_tool()
     # a drop over a container's rim is already above everything there
-    descent = DROP_DESCENT if arm.dropping else MIN_DESCENT
+    descent = DROP_DESCENT if drop else MIN_DESCENT
     hover = max(
         p0[2],
         p1[2] + descent,

@@ -66,7 +66,7 @@ class Panda(Arm):
         self.step_label = label
         allow_down: set[tuple[int, int | None]] = set()
         self.release_open = RELEASE_OPEN
-        self.dropping = target.rel is Relation.INTO and self.held is not None
+        drop = target.rel is Relation.INTO and self.held is not None
         if target.rel is None:
             if self.held is not None and target.obj == self.held.obj:
                 raise RobotFailure("no_target", f"{label}: the {target.obj} is in the gripper")
@@ -86,7 +86,7 @@ class Panda(Arm):
         if target.rel is not None:
             pivot = target.position if self.held is not None else None
             goal = goal_choice(self, goal, label, pivot)
-        travel(self, goal, label, opening, allow_down)
+        travel(self, goal, label, opening, allow_down, drop=drop)
         self.at = target
 
     def pick(self, label: str = "pick()") -> str:
