@@ -105,3 +105,15 @@ def test_the_api_and_the_command_line_share_the_video_defaults() -> None:
     assert set(SynthOptions.__dataclass_fields__) - {"max_actions"} <= set(params)
     params = inspect.signature(api.execute).parameters
     assert (params["size"].default, params["fps"].default) == (execute.size, execute.fps)
+
+
+def test_imitate_refuses_names_that_cannot_be_objects_before_any_work(tmp_path: Path) -> None:
+    import longvil
+    from longvil.errors import ConfigError
+
+    out = tmp_path / "out"
+    with pytest.raises(ConfigError, match=r"objects: object name 'red\\tcube' holds the control"):
+        longvil.imitate(tmp_path / "absent.mp4", ["red\tcube", "blue bowl"], out)
+    with pytest.raises(ConfigError, match="201 objects; a scene holds at most 200"):
+        longvil.imitate(tmp_path / "absent.mp4", ",".join(f"o{i}" for i in range(201)), out)
+    assert not out.exists()

@@ -71,7 +71,7 @@ def sample_benchmark() -> Path:
 
 def imitate(
     video: str | Path,
-    objects: Sequence[str] | None = None,
+    objects: Sequence[str] | str | None = None,
     out: str | Path = "longvil_out",
     *,
     task: str | Path | None = None,
@@ -84,7 +84,8 @@ def imitate(
 ) -> Imitation:
     """Turn a demonstration video into a robot program (LongVIL), as ``longvil imitate``.
 
-    ``objects`` names the objects in the scene; or give ``task`` (a LongVILBench sample JSON):
+    ``objects`` names the objects in the scene (a list, or one comma-separated string as
+    ``--objects`` takes it); or give ``task`` (a LongVILBench sample JSON):
     its ``object_list`` is used, and the report then also shows the diff against its ground
     truth.  ``backend`` is ``vision`` (offline, no model), ``openai`` (any OpenAI-compatible
     server: ``model``, ``base_url``; the key comes from the environment), ``replay`` or
@@ -98,6 +99,7 @@ def imitate(
     """
     from longvil.agent.pipeline import read_object_list
     from longvil.config import Ablation, PipelineConfig, ReflectionConfig, VLMOptions
+    from longvil.domain import check_object_names
     from longvil.errors import ConfigError
     from longvil.harness.report import write_report
     from longvil.jsonio import read_json
@@ -108,6 +110,12 @@ def imitate(
         if task is None:
             raise ConfigError("imitate needs the objects in the scene, or a task sample")
         objects = read_object_list(Path(task))
+    if isinstance(objects, str):  # "red cube, blue bowl", as --objects takes them
+        objects = [t.strip() for t in objects.split(",") if t.strip()]
+    try:  # the same names the command line's --objects accepts
+        objects = check_object_names([str(o) for o in objects])
+    except ValueError as exc:
+        raise ConfigError(f"objects: {exc}") from None
     if config is None:
         config = PipelineConfig(
             backend=backend,

@@ -162,9 +162,14 @@ class MethodSample:
         video = getattr(sample, "video", None)
         if video is None:
             raise ConfigError(f"{getattr(sample, 'key', sample)}: the sample names no video")
-        run = get_method(self.method, self.config).imitate(
-            Path(video), list(sample.task.object_list), out_dir
-        )
+        from longvil.domain import check_object_names
+
+        try:  # as imitate checks --objects: what reaches a method's prompts and folders
+            objects = check_object_names(list(sample.task.object_list))
+        except ValueError as exc:
+            key = getattr(sample, "key", sample)
+            raise ConfigError(f"{key}: field 'object_list': {exc}") from None
+        run = get_method(self.method, self.config).imitate(Path(video), objects, out_dir)
         # Only now, with the method's outputs written, does the ground truth enter: the report.
         from longvil.bench.runner import published_folder
         from longvil.harness.report import write_report

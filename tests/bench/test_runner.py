@@ -73,3 +73,26 @@ def test_parallel_equals_serial(tmp_path: Path, sample_task: dict[str, Any]) -> 
             assert a.exists() == b.exists()
             if name == "Result.json" and a.exists():
                 assert a.read_bytes() == b.read_bytes()
+
+
+def test_a_sample_whose_object_names_cannot_be_objects_fails_alone(
+    tmp_path: Path, sample_task: dict[str, Any]
+) -> None:
+    """``bench run`` holds a task's ``object_list`` to what ``imitate --objects`` accepts: a name
+    with a newline fails that sample with a line naming it, before the method runs."""
+    import pytest
+
+    from longvil.config import PipelineConfig
+    from longvil.errors import ConfigError
+    from longvil.methods import MethodSample
+
+    positions = dict(sample_task["positions"], **{"red\ncube": {"x": 0.9, "y": 0.9}})
+    bad = dict(sample_task, object_list=[*sample_task["object_list"], "red\ncube"])
+    bad["positions"] = positions
+    write_json(tmp_path / "data" / "level2" / bad["id"] / f"{bad['id']}.json", bad)
+    (sample,) = load_benchmark(tmp_path / "data", conditions=["clean"])
+    sample = BenchSample(sample.task, "clean", tmp_path / "never_read.mp4", sample.json_path)
+    fn = MethodSample("longvil", PipelineConfig(backend="vision"))
+    with pytest.raises(ConfigError, match=r"field 'object_list': object name 'red\\ncube' holds"):
+        fn(sample, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
