@@ -24,6 +24,11 @@ The verdict per pixel is one table lookup (``cv2.calcBackProject`` over hue × s
 brightness floor: as cheap as the fixed range.  What was learned (source ``motion`` or
 ``prior``, sample count, the model's centre, the bins excluded for objects) is recorded in
 ``trace.json`` next to the colour cast (``evidence.tracking.hand_model``).
+
+Why motion and not MediaPipe's landmarks: with this backend there is no MediaPipe pass at all
+(its keyframes come from this tracker's own dwells, one decode of the video), so no landmarks
+exist to learn from.  A learner from landmarks would only serve runs that ask for MediaPipe
+keyframes besides, a second path for a configuration nobody runs by default.
 """
 
 from __future__ import annotations
