@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
                 ok &= met
                 got = "–" if m is None else f"{m:.3f}"
                 print(
-                    f"{cond} L{level}: D {got} vs target {target:.3f}: {'met' if met else 'MISSED'}"
+                    f"- {cond} L{level}: D {got} vs target {target:.3f}: {'met' if met else 'MISSED'}"
                 )
     if "A" in pooled and "D" in pooled:
         worse = [
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             < (_mean(pooled["A"][(cond, level)]) or 0.0)
         ]
         ok &= not worse
-        print("D >= A in every cell" if not worse else f"D < A in: {', '.join(worse)}")
+        print("- D >= A in every cell" if not worse else f"- D < A in: {', '.join(worse)}")
     return 0 if ok else 1
 
 
