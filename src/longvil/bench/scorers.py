@@ -186,16 +186,22 @@ def apply_scorer(scorer: Scorer, task: TaskSample, ctx: ScoreContext) -> float |
     """``scorer``'s value on one sample, checked: a scorer that raises, or returns something other
     than ``None`` or a number in [0, 1], is a :class:`~longvil.errors.ConfigError` naming the
     metric and the sample (a plug-in's bug is reported as such, not as longvil's crash)."""
-    where = f"metric {scorer.label!r} on {task.id} ({ctx.sample.condition})"
     try:
         value = scorer.score(task, ctx)
-    except Exception as exc:
-        raise ConfigError(f"{where} failed: {type(exc).__name__}: {exc}") from exc
+    except Exception as exc:  # any failure of third-party code, reported as its own
+        raise ConfigError(f"{_where(scorer, ctx)} failed: {type(exc).__name__}: {exc}") from exc
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
-        raise ConfigError(f"{where} returned {value!r}; a score is None or a number in [0, 1]")
+        raise ConfigError(
+            f"{_where(scorer, ctx)} returned {value!r}; a score is None or a number in [0, 1]"
+        )
     return value
+
+
+def _where(scorer: Scorer, ctx: ScoreContext) -> str:
+    """``metric 'X' on <id> (<condition>)``: built only for an error, not for every sample."""
+    return f"metric {scorer.label!r} on {ctx.task.id} ({ctx.sample.condition})"
 
 
 # --------------------------------------------------------------------------------------------
