@@ -93,3 +93,22 @@ def test_gains_are_bounded_and_a_black_frame_has_no_cast() -> None:
     black = estimate_cast(np.zeros((H, W, 3), np.uint8), np.ones((H, W), bool))
     assert black.gains == (1.0, 1.0, 1.0) and not black.applied
     assert ColourCast.none().describe()["source"] == "none"
+
+
+@pytest.mark.parametrize("gains", [(1.2, 1.0, 0.85), (0.85, 1.0, 1.2), (1.0, 0.85, 1.0)])
+def test_clipped_highlights_stay_neutral_and_brighter_than_the_table(
+    gains: tuple[float, float, float],
+) -> None:
+    """A white bowl brighter than the table clips in the channel the cast raises; dividing the
+    cast out must not tint it the complementary colour (a warm cast made it cyan, and whiter than
+    the table no more: seed 4141's level1_4_blockmanipulation_4, complex)."""
+    img, table = _scene()
+    img[12:28, 20:50] = 248  # the bowl's lit inside: near white before the cast
+    cast = _cast(img, tuple(g * 1.05 for g in gains))  # over-exposed a little too
+    est = estimate_cast(cast, table)
+    fixed = est.apply(cast).astype(int)
+    bowl = fixed[12:28, 20:50].reshape(-1, 3)
+    assert (bowl.max(axis=1) - bowl.min(axis=1)).max() <= 2
+    table_level = np.median(fixed[60:70, 100:120].reshape(-1, 3), axis=0)
+    assert bowl.mean() > table_level.max() + 10
+    assert est.ceiling == pytest.approx(255 * min(est.gains))

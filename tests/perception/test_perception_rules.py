@@ -4,13 +4,19 @@ failed): a drawer-coloured object in front of the drawer is not its tray, an obj
 vanished just behind the box was put behind it, near ties on distance go to the reference the
 offset runs along, an object put down and picked up again under the hand is two moves, the
 drawer opened when the hand pulled it (not when the tray was next seen), and an object taken
-off another is gone when its place shows the one below."""
+off another is gone when its place shows the one below.  The photometric development seeds
+(4141 and 5252, complex, ``--photometric``) add the spatial check's rules — the step's own object
+is in the hand, its own (last) put-down is measured, an object hidden behind the box is behind
+it — and a white bowl found by its shading on an over-exposed table."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from longvil.domain import Relation
+from longvil.agent.roles import Scene, SpatialItem
+from longvil.agent.run_state import RunState
+from longvil.domain import PlanStep, Relation
+from longvil.perception import backend as vision
 from longvil.perception.analysis import SceneAnalysis, analyse
 from longvil.perception.events import Move
 from longvil.perception.relations import Candidate, _better_aligned
@@ -229,4 +235,79 @@ def test_same_coloured_objects_handled_back_to_back_keep_their_names() -> None:
         "place('eggplant','front')",
         "pick('banana')",
         "place('tomato','left')",
+    ]
+
+
+def _spatial(video: Path, objects: tuple[str, ...], obj: str, ref: str, rel: Relation) -> Relation:
+    """SpatialVerify's relation for the plan's (last) step moving ``obj`` to ``rel`` of ``ref``."""
+    with open_video(video) as r:
+        scene = Scene(r, objects, str(video))
+        state = RunState()
+        plan = vision.VisionGetPlan(state).get_plan(scene, [])
+        steps = [p.step for p in plan.steps if p.step is not None]
+        want = [str(a) for a in PlanStep.pick_place(obj, ref, rel, []).atomic()]
+        # the last such step (an earlier one may move the object the same way)
+        number, step = [
+            (i + 1, s) for i, s in enumerate(steps) if [str(a) for a in s.atomic()] == want
+        ][-1]
+        res = vision.VisionSpatialVerify(state).verify(
+            scene, [SpatialItem(number, step, step.frames[-1])]
+        )
+    out = res.verdicts[number].relation
+    assert out is not None, res.verdicts[number].problems
+    return out
+
+
+def test_an_object_put_back_on_the_block_it_stood_on_is_on_top_of_it() -> None:
+    """The spatial check measures a step against the plan's state before it, with the step's own
+    object in the hand: a block the plan had the object on already is free to take it again.
+    (Seed 4141's level1_4_blockmanipulation_1, complex, re-encoded at CRF 30: the prism is put
+    down twice by the cuboid, the second time on it; the check called that *behind*, the block
+    being "occupied" by the prism itself, and CorrectPlan took it.)"""
+    objects = ("white bowl", "purple triangularprism", "green cuboid")
+    video = SYNTH / "put_back_on_top_complex.mp4"
+    got = _spatial(video, objects, "purple triangularprism", "green cuboid", Relation.TOP)
+    assert got is Relation.TOP
+
+
+def test_a_step_is_measured_at_its_own_put_down_not_the_one_before() -> None:
+    """The orange cube is put behind the prism and, at once, taken to the hexagonal prism's top:
+    the first put-down falls on the second step's first frame.  The spatial check must measure
+    the second step at its own (last) put-down; it took the first and said *behind*.  (Seed
+    5252's level3_14_blockmanipulation_1, complex, re-encoded at CRF 30.)"""
+    objects = ("blue hexagonalprism", "purple triangularprism", "orange cube", "red cylinder",
+               "green cuboid")  # fmt: skip
+    video = SYNTH / "put_down_twice_in_a_row_complex.mp4"
+    got = _spatial(video, objects, "orange cube", "blue hexagonalprism", Relation.TOP)
+    assert got is Relation.TOP
+
+
+def test_an_object_that_vanished_behind_the_box_is_behind_it_for_the_spatial_check() -> None:
+    """GetPlan saw the prism let go just behind the box's top edge (hidden by it, not in it);
+    the spatial check must say the same, not *into*, or CorrectPlan turns the step into a
+    wrong one.  (Seed 5252's level3_12_tabletopcleanup_2, complex, re-encoded at CRF 30.)"""
+    objects = ("red cylinder", "blue box", "purple triangularprism", "green cuboid",
+               "orange cube", "drawer")  # fmt: skip
+    video = SYNTH / "vanished_behind_the_box_complex.mp4"
+    got = _spatial(video, objects, "purple triangularprism", "blue box", Relation.BEHIND)
+    assert got is Relation.BEHIND
+
+
+def test_a_white_bowl_on_a_table_as_white_as_it_is_found_by_its_shading() -> None:
+    """Exposure ×1.21 under a magenta cast clips the table to the bowl's own white: nothing on
+    it is whiter than the table, and the top-hat's best fit was a speck of the cloth's pattern
+    (132 px), so the cube put into the bowl was "left of" it.  The bowl's shaded walls — darker
+    than the clipped table around them, and touching no coloured object — outline it.  (Seed
+    4141's level2_7_tabletopcleanup_2, complex, re-encoded at CRF 30.)"""
+    objects = ("drawer", "orange cube", "eggplant", "white bowl", "red cylinder")
+    a = _analyse(SYNTH / "bowl_overexposed_complex.mp4", objects)
+    assert any("white bowl: found by its shading" in n for n in a.tracking.notes)
+    assert _steps(a) == [
+        "pick('orange cube')",
+        "place('eggplant','left')",
+        "pick('orange cube')",
+        "place('white bowl','into')",
+        "pick('orange cube')",
+        "place('drawer','into')",
+        "close()",
     ]

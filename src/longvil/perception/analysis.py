@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -235,6 +235,46 @@ def plan_events(
     return out
 
 
+def merge_repeats(
+    planned: list[PlannedEvent], notes: list[str] | None = None
+) -> list[PlannedEvent]:
+    """Two moves in a row of one object, nothing else happening between them, that come to the
+    same step (the same reference, the same relation) are one: the demonstrator set the object
+    down, or stopped with it, and adjusted it — the second move changes nothing a plan says, and
+    no task does one action twice in a row (``longvil synth`` rejects such a no-op).  The
+    merged move runs from the first grasp to the second's settling, with the second's place."""
+    out: list[PlannedEvent] = []
+    for p in planned:
+        prev = out[-1] if out else None
+        if (
+            prev is not None
+            and isinstance(prev.event, Move)
+            and isinstance(p.event, Move)
+            and prev.event.obj == p.event.obj
+            and prev.step is not None
+            and p.step is not None
+            and [str(a) for a in prev.step.atomic()] == [str(a) for a in p.step.atomic()]
+        ):
+            a, b = prev.event, p.event
+            merged = replace(
+                b,
+                grasp=a.grasp,
+                lift=a.lift,
+                src=a.src,
+                notes=[*a.notes, *b.notes, f"one move with the one of frames {a.grasp}-{a.place}"],
+            )
+            step = p.step.model_copy(update={"frames": [a.grasp, max(b.settle, b.place)]})
+            out[-1] = PlannedEvent(merged, p.judgement, step, p.problems, prev.world_before)
+            if notes is not None:
+                notes.append(
+                    f"frames {a.grasp}-{b.settle}: the {a.obj} was moved twice in a row to the "
+                    "same place: one move"
+                )
+            continue
+        out.append(p)
+    return out
+
+
 def analyse(
     video: str,
     frames: Any,
@@ -267,5 +307,7 @@ def analyse(
     it = _with_progress(frames_in, count, show)
     tr = track(it, list(objects), fps, count, stride, scale, vision.tracking, scene, vision.hand)
     notes = list(tr.notes)
-    planned = plan_events(tr, manipulation_events(tr, scene.events), notes, scene)
+    planned = merge_repeats(
+        plan_events(tr, manipulation_events(tr, scene.events), notes, scene), notes
+    )
     return SceneAnalysis(tr, planned, time.perf_counter() - t0, notes, store.frames)

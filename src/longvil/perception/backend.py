@@ -243,12 +243,23 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int, since: int) -> tuple[Blob
     tr = a.tracking
     if obj not in tr.tracks:
         return None
+    # the analysis saw it put down within the step: measure there (the place may be seen only
+    # later, or never — under the hand, or in a drawer that closed over it).  The last put-down
+    # in the span is the step's: an earlier one on the span's first frame is the step before
+    # it, ending where this one begins
+    last: Move | None = None
     for p in a.planned:
-        # the analysis saw it put down within the step: measure there (the place may be seen
-        # only later, or never — under the hand, or in a drawer that closed over it)
         e = p.event
-        if isinstance(e, Move) and e.obj == obj and e.dst is not None and since <= e.place <= frame:
-            return e.dst.blob, e.place
+        if (
+            isinstance(e, Move)
+            and e.obj == obj
+            and e.dst is not None
+            and since <= e.place <= frame
+            and (last is None or e.place > last.place)
+        ):
+            last = e
+    if last is not None and last.dst is not None:
+        return last.dst.blob, last.place
     r = tr.rest_at(obj, frame)
     if r is not None:
         return r.blob, min(frame, max(since, r.start))
@@ -259,7 +270,10 @@ def _blob_near(a: SceneAnalysis, obj: str, frame: int, since: int) -> tuple[Blob
     return None
 
 
-def _vanished_into(a: SceneAnalysis, obj: str, frame: int) -> str | None:
+def _vanished(a: SceneAnalysis, obj: str, frame: int) -> tuple[str, Relation] | None:
+    """Where ``obj`` vanished around ``frame``, if it did: the object it went into — or behind,
+    as the analysis saw it go (an object let go just behind the box's top edge is hidden by the
+    box, not in it)."""
     for p in a.planned:
         e = p.event
         if (
@@ -269,7 +283,7 @@ def _vanished_into(a: SceneAnalysis, obj: str, frame: int) -> str | None:
             and e.hidden_in is not None
             and abs(p.end - frame) <= 2 * a.tracking.fps
         ):
-            return e.hidden_in
+            return e.hidden_in, Relation(e.hidden_relation)
     return None
 
 
@@ -295,14 +309,16 @@ class VisionSpatialVerify(_VisionRole):
         since = min(item.step.frames) if item.step.frames else item.frame
         seen = _blob_near(a, obj, item.frame, since)
         if seen is None:
-            inside = _vanished_into(a, obj, item.frame)
-            if inside is not None:
-                text = f"the {obj} vanished into the {inside}"
-                rel = Relation.INTO if inside == ref else None
-                problems = () if rel else (f"it went into the {inside}, not near the {ref}",)
+            hidden = _vanished(a, obj, item.frame)
+            if hidden is not None:
+                inside, how = hidden
+                text = f"the {obj} vanished {how.prose} the {inside}"
+                rel = how if inside == ref else None
+                problems = () if rel else (f"it went {how.prose} the {inside}, not near the {ref}",)
+                key = "vanished_into" if how is Relation.INTO else "vanished_behind"
                 return SpatialVerdict(
                     item.number, rel, obj, ref if rel else inside, text, problems
-                ), {"vanished_into": inside}
+                ), {key: inside}
             return SpatialVerdict(
                 item.number,
                 None,
@@ -311,7 +327,10 @@ class VisionSpatialVerify(_VisionRole):
                 problems=(f"the {obj} is not seen at rest around frame {item.frame}",),
             ), {"frame": item.frame}
         blob, frame = seen
+        # the object is in the hand: what the plan had it standing on before does not count (a
+        # block it was put on earlier has nothing on top of it now, and can take it again)
         world = a.world_at(frame)
+        world.supports[obj] = ("held", None)
         j = relation_to(a.tracking, world, obj, blob, frame, ref, self.config.scene.relations)
         data = {"frame": frame, **j.describe()}
         if j.relation is None:

@@ -69,12 +69,24 @@ class ColourCast:
         r, g, b = (1.0 / x for x in self.gains)
         return (r, g, b)
 
+    @property
+    def ceiling(self) -> float:
+        """The highest level every channel can reach after the correction: ``255 × min(gain)``.
+
+        A channel the camera clipped at 255 lost what lay above it, so a highlight (a white bowl
+        under a warm cast, say) is clipped in the channel the cast raises and keeps its level in
+        the others; the gain that lowers that channel would tint it the complementary colour
+        (cyan, here).  Clipping every corrected channel at the level the clipped one reaches
+        keeps such highlights neutral, as a raw converter clips at the white level after the
+        white-balance multipliers."""
+        return float(LEVELS - 1) * min(self.gains)
+
     def apply(self, rgb: Image) -> Image:
         """``rgb`` with the cast removed (the same array when no correction applies)."""
         if not self.applied:
             return rgb
         levels = np.arange(LEVELS, dtype=np.float32)
-        lut = np.stack([np.clip(levels * g, 0, 255) for g in self.gains], axis=1)
+        lut = np.stack([np.clip(levels * g, 0, self.ceiling) for g in self.gains], axis=1)
         table = lut.astype(np.uint8).reshape(1, 256, 3)
         out = cv2.LUT(np.ascontiguousarray(rgb), table)
         return np.asarray(out, dtype=np.uint8)

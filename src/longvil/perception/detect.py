@@ -149,21 +149,63 @@ def _white_tophat_candidates(
     white top-hat): on a checked or patterned cloth the table has white patches of its own,
     which swallow a white object standing on or beside them.  Used only where the plain
     whiteness finds nothing that fits."""
+    c = config
+    return _white_morph_candidates(hsv, table, min_area, c, dark=False)
+
+
+def _white_shading_candidates(
+    hsv: Image, table: Mask, min_area: int, config: DetectConfig = SCENE_DEFAULTS.detect
+) -> list[Blob]:
+    """Unsaturated regions darker than their surroundings within the same window (a black-hat
+    of the whiteness): a white object on a table as bright as itself — an over-exposed frame
+    clips both to the same white — shows by its shading (a bowl's wall and its inside), and its
+    convex hull is its footprint.  Used, like the top-hat, only where the plain whiteness finds
+    nothing that fits."""
+    c = config
+    return _white_morph_candidates(
+        hsv, table, min_area, c, dark=True, margin=(c.shading_margin_min, c.shading_margin_mad)
+    )
+
+
+def _stands_out(
+    response: npt.NDArray[np.float32], table: Mask, margin: tuple[float, float]
+) -> Mask:
+    """Where a morphological response exceeds ``margin``: a floor, or a multiple of the table's
+    median absolute response, whichever is larger."""
+    floor, per_mad = margin
+    mad = float(np.median(np.abs(response[table]))) + 1.0
+    out: Mask = response > max(floor, per_mad * mad)
+    return out
+
+
+def _white_morph_candidates(
+    hsv: Image,
+    table: Mask,
+    min_area: int,
+    c: DetectConfig,
+    dark: bool,
+    margin: tuple[float, float] = (0.0, 0.0),
+) -> list[Blob]:
+    """Unsaturated regions of the table brighter than the whiteness around them (a top-hat) or,
+    with ``dark``, darker (a black-hat, by ``margin``: a floor, and a multiple of the table's
+    median absolute response); patches cut off by the table's edge are the cloth, not objects
+    on it."""
     import cv2
 
-    c = config
     w = np.clip(whiteness(hsv, c.whiteness_sat_weight), 0, 255).astype(np.uint8)
     k = max(c.tophat_window_min_px, (hsv.shape[1] // c.tophat_window_frac) | 1)
     se = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-    hat = w.astype(np.float32) - cv2.morphologyEx(w, cv2.MORPH_OPEN, se).astype(np.float32)
     inside = table & (hsv[..., 1] < c.white_sat_max_hsv)
     if not inside.any():
         return []
-    mad = float(np.median(np.abs(hat[table]))) + 1.0
-    mask = open_mask(
-        (hat > max(c.tophat_margin_min, c.tophat_margin_mad * mad)) & inside, c.open_px
-    )
-    # a patch cut off by the table's edge is the cloth, not an object on it
+    if dark:
+        # a white object's shaded parts: a bowl's walls, darker than the table clipped around it
+        hat = cv2.morphologyEx(w, cv2.MORPH_CLOSE, se).astype(np.float32) - w.astype(np.float32)
+    else:
+        hat = w.astype(np.float32) - cv2.morphologyEx(w, cv2.MORPH_OPEN, se).astype(np.float32)
+        margin = (c.tophat_margin_min, c.tophat_margin_mad)
+    mask = _stands_out(hat, table, margin)
+    mask = open_mask(mask & inside, c.open_px)
     rim = table & ~erode(table, c.tophat_rim_px)
     shape = (int(rim.shape[0]), int(rim.shape[1]))
     return [
@@ -194,10 +236,12 @@ def detect_objects(
     by_color: dict[str, list[str]] = {}
     for name, app in apps.items():
         by_color.setdefault(app.color, []).append(name)
+    coloured = np.zeros(hsv.shape[:2], dtype=bool)
     for color, names in by_color.items():
         app = apps[names[0]]
         if app.hue is not None:
             mask = color_mask(hsv, app) & ~exclude
+            coloured |= mask
             cands = blobs(open_mask(mask, c.open_px), min_area)
         elif color in ("white", "grey", "unknown"):
             cands = _white_candidates(hsv, table & ~exclude, min_area * c.white_min_area_mult, c)
@@ -230,20 +274,32 @@ def detect_objects(
         if white and (
             not cands or any(cost[i, j] > max_white for i, j in zip(rows, cols, strict=True))
         ):
-            # a white object lost in a white patch of the cloth: the top-hat's regions instead
-            hat = sorted(
-                _white_tophat_candidates(
-                    hsv, table & ~exclude, min_area * c.white_min_area_mult, c
-                ),
-                key=lambda b: -b.area,
-            )[: len(names) + c.extra_candidates]
-            hat_pixels = [hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask] for b in hat]
-            alt = _assignment_costs(apps, names, hat, hat_pixels, unit_plane, config)
-            a_rows, a_cols = linear_sum_assignment(alt)
-            fits = bool(hat) and float(alt[a_rows, a_cols].max()) <= c.tophat_max_cost
-            if fits and (not cands or alt[a_rows, a_cols].sum() < cost[rows, cols].sum()):
-                notes.append(f"{', '.join(names)}: found against the cloth's pattern")
-                cands, cost, rows, cols = hat, alt, a_rows, a_cols
+            # a white object lost in a white patch of the cloth (the top-hat's regions), or on
+            # a table clipped as white as itself (the black-hat's: its shading) instead
+            chosen = ""
+            for found, how in (
+                (_white_tophat_candidates, "against the cloth's pattern"),
+                (_white_shading_candidates, "by its shading (over-exposed)"),
+            ):
+                hat = found(hsv, table & ~exclude, min_area * c.white_min_area_mult, c)
+                if found is _white_shading_candidates:
+                    # shading against a coloured object is its shadow; a ring of shading on its
+                    # own is a white object, its hull the body
+                    hat = [
+                        _fill_hull(b, (h, w))
+                        for b in hat
+                        if not (dilate(b.full_mask((h, w)), c.white_dilate_px) & coloured).any()
+                    ]
+                hat = sorted(hat, key=lambda b: -b.area)[: len(names) + c.extra_candidates]
+                hat_pixels = [hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask] for b in hat]
+                alt = _assignment_costs(apps, names, hat, hat_pixels, unit_plane, config)
+                a_rows, a_cols = linear_sum_assignment(alt)
+                fits = bool(hat) and float(alt[a_rows, a_cols].max()) <= c.tophat_max_cost
+                if fits and (not cands or alt[a_rows, a_cols].sum() < cost[rows, cols].sum()):
+                    chosen = how
+                    cands, cost, rows, cols = hat, alt, a_rows, a_cols
+            if chosen:
+                notes.append(f"{', '.join(names)}: found {chosen}")
         if not cands:
             notes.extend(f"{n}: no {color} region in the first frame" for n in names)
             continue

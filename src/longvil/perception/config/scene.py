@@ -169,6 +169,17 @@ class DetectConfig(_Group):
     tophat_margin_mad: float = Field(
         6.0, description="… or this many median absolute deviations of the table's response."
     )
+    shading_margin_min: float = Field(
+        20.0, description="Least black-hat response (whiteness) of a white object's shaded "
+        "pixel where the frame is over-exposed: a bowl's walls against a table clipped as white "
+        "as its rim."
+    )  # fmt: skip
+    shading_margin_mad: float = Field(
+        4.0, description="… or this many median absolute deviations of the table's response, "
+        "whichever is larger (seed 4141, complex, exposure ×1.21 and ×1.29: the table's median "
+        "response is 8; at 6 MADs a bowl's outline broke in two parts, neither its footprint; "
+        "at 4 and 3 it is one ring, at 2 its shadow joins it)."
+    )  # fmt: skip
     tophat_rim_px: int = Field(
         4, description="A top-hat patch touching this band along the table's edge is the cloth."
     )
