@@ -270,16 +270,21 @@ def test_an_object_put_back_on_the_block_it_stood_on_is_on_top_of_it() -> None:
     assert got is Relation.TOP
 
 
-def test_a_step_is_measured_at_its_own_put_down_not_the_one_before() -> None:
-    """The orange cube is put behind the prism and, at once, taken to the hexagonal prism's top:
-    the first put-down falls on the second step's first frame.  The spatial check must measure
-    the second step at its own (last) put-down; it took the first and said *behind*.  (Seed
-    5252's level3_14_blockmanipulation_1, complex, re-encoded at CRF 30.)"""
+def test_nothing_is_put_down_above_the_table() -> None:
+    """The orange cube goes from beside the cuboid onto the hexagonal prism; on the way the
+    forearm's orange, at the frame's top edge and two thirds above the table's far edge, stood
+    still long enough to be taken for it put down there (0.96 m behind the table's centre), and
+    the step became two.  (Seed 5252's level3_14_blockmanipulation_1, complex, re-encoded at
+    CRF 30.)"""
     objects = ("blue hexagonalprism", "purple triangularprism", "orange cube", "red cylinder",
                "green cuboid")  # fmt: skip
-    video = SYNTH / "put_down_twice_in_a_row_complex.mp4"
-    got = _spatial(video, objects, "orange cube", "blue hexagonalprism", Relation.TOP)
-    assert got is Relation.TOP
+    a = _analyse(SYNTH / "forearm_above_the_table_complex.mp4", objects)
+    assert _steps(a)[-4:] == [
+        "pick('green cuboid')",
+        "place('orange cube','front')",
+        "pick('orange cube')",
+        "place('blue hexagonalprism','top')",
+    ]
 
 
 def test_an_object_that_vanished_behind_the_box_is_behind_it_for_the_spatial_check() -> None:

@@ -20,6 +20,18 @@ class _ArrivalFields(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     # -- arrivals: when a new blob of a colour counts as an object put down ------------------
+    arrival_above_table_fraction: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description=(
+            "A blob more than this share of which lies above the table's far edge (the edge's "
+            "row in each column of the first frame) is no arrival: objects are put down on the "
+            "table, and what stands still up there is the arm or the background (seed 5252's "
+            "level3_14_blockmanipulation_1, complex: the forearm's orange at the frame's top "
+            "edge, two thirds of it above the table, 'rested' 0.96 m behind the table's centre)."
+        ),
+    )
     confirm_s: float = Field(
         0.2,
         gt=0,

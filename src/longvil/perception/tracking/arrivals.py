@@ -69,6 +69,17 @@ def carried_off(st: TrackState, c: Blob, parked: Candidate) -> bool:
     return away > st.config.carried_off_ratio * math.sqrt(parked.anchor.area)
 
 
+def above_the_table(st: TrackState, c: Blob) -> bool:
+    """Does more than ``arrival_above_table_fraction`` of ``c`` lie above the table's far edge?
+    Nothing is put down there."""
+    top = st.table_top_px
+    if top is None:
+        return False
+    ys, xs = np.nonzero(c.mask)
+    above = (ys + c.y0) < top[np.clip(xs + c.x0, 0, len(top) - 1)]
+    return float(above.mean()) > st.config.arrival_above_table_fraction if len(ys) else False
+
+
 def follow(
     st: TrackState,
     c: Blob,
@@ -151,6 +162,8 @@ def arrivals(st: TrackState, g: Group, frame: int, occ: Mask, hand: Mask, gmask:
     new: list[Candidate] = []
     retaken: list[Candidate] = []
     for c in blobs(free, min_area):
+        if above_the_table(st, c):
+            continue
         prev = match_candidate(c, g.candidates, cfg)
         touching = overlap_fraction(c, occ_wide) > 0.0
         new.append(follow(st, c, prev, frame, touching, long_still, retaken))

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import numpy.typing as npt
 
 from longvil.perception.detect import Detection, detect_objects
 from longvil.perception.hand_model import Occluder
@@ -52,6 +53,23 @@ def grow_footprints(st: TrackState, hsv: Image, occ: Mask, dets: dict[str, Detec
             st.apps[name] = replace(st.apps[name], area=float(grown.area))
 
 
+def far_edge_rows(table: Mask) -> npt.NDArray[np.int32]:
+    """The table's far edge: the first row of its outline's convex hull in each column (so an
+    object standing at the far edge does not lower it), 0 where no column of the hull."""
+    import cv2
+
+    out = np.zeros(table.shape[1], dtype=np.int32)
+    if not table.any():
+        return out
+    ys, xs = np.nonzero(table)
+    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
+    filled = np.zeros(table.shape, dtype=np.uint8)
+    cv2.fillConvexPoly(filled, hull, (1,))
+    has = filled.any(axis=0)
+    out[has] = filled.argmax(axis=0)[has]
+    return out
+
+
 def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
     """Initialise ``st`` from the first analysed frame (``rgb`` already colour-corrected)."""
     h, w = hsv.shape[:2]
@@ -61,6 +79,7 @@ def start(st: TrackState, frame: int, rgb: Image, hsv: Image) -> None:
     st.table_val = (
         float(np.median(hsv[..., 2][table])) if table.any() else st.config.table_value_default
     )
+    st.table_top_px = far_edge_rows(table)
     st.hand_model = Occluder.start(rgb, hsv, st.fps, st.occluder, st.config.background_margin_px)
     st.bg_skin, st.bg_dark = st.hand_model.background_skin, st.hand_model.background_dark
     occ = st.hand_model.parts(hsv).region

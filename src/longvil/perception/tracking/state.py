@@ -6,6 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+import numpy.typing as npt
+
 from longvil.perception.colour import ColourCast
 from longvil.perception.config.hand import HandConfig
 from longvil.perception.config.scene import SceneConfig
@@ -71,6 +74,9 @@ class TrackState:
     shape: tuple[int, int] = (0, 0)  # analysed frame (height, width)
     occluder: OccluderParams | None = None
     table_val: float = 0.0  # the table's median brightness (8-bit HSV value)
+    #: the table's far edge: its first row in each column of the first frame (0 where a column
+    #: shows no table)
+    table_top_px: npt.NDArray[np.int32] | None = None
     bg_skin: Mask | None = None  # skin-coloured background of the first frame
     bg_dark: Mask | None = None  # sleeve-coloured background of the first frame
     hand_config: HandConfig = field(default_factory=HandConfig)  # the hand model's thresholds
