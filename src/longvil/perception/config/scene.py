@@ -172,7 +172,8 @@ class DetectConfig(_Group):
     shading_margin_min: float = Field(
         20.0, description="Least black-hat response (whiteness) of a white object's shaded "
         "pixel where the frame is over-exposed: a bowl's walls against a table clipped as white "
-        "as its rim."
+        "as its rim.  The top-hat's floor (tophat_margin_min), for a table with little texture; "
+        "on the seed-4141 videos it was set from, the MAD term (36) decides."
     )  # fmt: skip
     shading_margin_mad: float = Field(
         4.0, description="… or this many median absolute deviations of the table's response, "
