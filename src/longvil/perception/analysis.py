@@ -253,7 +253,7 @@ def merge_repeats(
             and prev.event.obj == p.event.obj
             and prev.step is not None
             and p.step is not None
-            and [str(a) for a in prev.step.atomic()] == [str(a) for a in p.step.atomic()]
+            and prev.step.atomic() == p.step.atomic()
         ):
             a, b = prev.event, p.event
             merged = replace(

@@ -150,32 +150,32 @@ def _white_tophat_candidates(
     which swallow a white object standing on or beside them.  Used only where the plain
     whiteness finds nothing that fits."""
     c = config
-    return _white_morph_candidates(hsv, table, min_area, c, dark=False)
+    return _white_morph_candidates(
+        hsv, table, min_area, c, dark=False, margin=(c.tophat_margin_min, c.tophat_margin_mad)
+    )
 
 
 def _white_shading_candidates(
-    hsv: Image, table: Mask, min_area: int, config: DetectConfig = SCENE_DEFAULTS.detect
+    hsv: Image,
+    table: Mask,
+    min_area: int,
+    coloured: Mask,
+    config: DetectConfig = SCENE_DEFAULTS.detect,
 ) -> list[Blob]:
     """Unsaturated regions darker than their surroundings within the same window (a black-hat
     of the whiteness): a white object on a table as bright as itself — an over-exposed frame
     clips both to the same white — shows by its shading (a bowl's wall and its inside), and its
-    convex hull is its footprint.  Used, like the top-hat, only where the plain whiteness finds
-    nothing that fits."""
+    convex hull is its footprint.  Shading against a ``coloured`` object is that one's shadow.
+    Used, like the top-hat, only where the plain whiteness finds nothing that fits."""
     c = config
-    return _white_morph_candidates(
-        hsv, table, min_area, c, dark=True, margin=(c.shading_margin_min, c.shading_margin_mad)
-    )
-
-
-def _stands_out(
-    response: npt.NDArray[np.float32], table: Mask, margin: tuple[float, float]
-) -> Mask:
-    """Where a morphological response exceeds ``margin``: a floor, or a multiple of the table's
-    median absolute response, whichever is larger."""
-    floor, per_mad = margin
-    mad = float(np.median(np.abs(response[table]))) + 1.0
-    out: Mask = response > max(floor, per_mad * mad)
-    return out
+    shape = (int(hsv.shape[0]), int(hsv.shape[1]))
+    return [
+        fill_hull(b, shape)
+        for b in _white_morph_candidates(
+            hsv, table, min_area, c, dark=True, margin=(c.shading_margin_min, c.shading_margin_mad)
+        )
+        if not (dilate(b.full_mask(shape), c.white_dilate_px) & coloured).any()
+    ]
 
 
 def _white_morph_candidates(
@@ -184,12 +184,12 @@ def _white_morph_candidates(
     min_area: int,
     c: DetectConfig,
     dark: bool,
-    margin: tuple[float, float] = (0.0, 0.0),
+    margin: tuple[float, float],
 ) -> list[Blob]:
     """Unsaturated regions of the table brighter than the whiteness around them (a top-hat) or,
-    with ``dark``, darker (a black-hat, by ``margin``: a floor, and a multiple of the table's
-    median absolute response); patches cut off by the table's edge are the cloth, not objects
-    on it."""
+    with ``dark``, darker (a black-hat), by ``margin``: a floor, or a multiple of the table's
+    median absolute response, whichever is larger; patches cut off by the table's edge are the
+    cloth, not objects on it."""
     import cv2
 
     w = np.clip(whiteness(hsv, c.whiteness_sat_weight), 0, 255).astype(np.uint8)
@@ -203,9 +203,9 @@ def _white_morph_candidates(
         hat = cv2.morphologyEx(w, cv2.MORPH_CLOSE, se).astype(np.float32) - w.astype(np.float32)
     else:
         hat = w.astype(np.float32) - cv2.morphologyEx(w, cv2.MORPH_OPEN, se).astype(np.float32)
-        margin = (c.tophat_margin_min, c.tophat_margin_mad)
-    mask = _stands_out(hat, table, margin)
-    mask = open_mask(mask & inside, c.open_px)
+    floor, per_mad = margin
+    mad = float(np.median(np.abs(hat[table]))) + 1.0
+    mask = open_mask((hat > max(floor, per_mad * mad)) & inside, c.open_px)
     rim = table & ~erode(table, c.tophat_rim_px)
     shape = (int(rim.shape[0]), int(rim.shape[1]))
     return [
@@ -277,19 +277,13 @@ def detect_objects(
             # a white object lost in a white patch of the cloth (the top-hat's regions), or on
             # a table clipped as white as itself (the black-hat's: its shading) instead
             chosen = ""
-            for found, how in (
-                (_white_tophat_candidates, "against the cloth's pattern"),
-                (_white_shading_candidates, "by its shading (over-exposed)"),
-            ):
-                hat = found(hsv, table & ~exclude, min_area * c.white_min_area_mult, c)
-                if found is _white_shading_candidates:
-                    # shading against a coloured object is its shadow; a ring of shading on its
-                    # own is a white object, its hull the body
-                    hat = [
-                        _fill_hull(b, (h, w))
-                        for b in hat
-                        if not (dilate(b.full_mask((h, w)), c.white_dilate_px) & coloured).any()
-                    ]
+            area = min_area * c.white_min_area_mult
+            for hat, how in (
+                (_white_tophat_candidates(hsv, table & ~exclude, area, c),
+                 "against the cloth's pattern"),
+                (_white_shading_candidates(hsv, table & ~exclude, area, coloured, c),
+                 "by its shading (over-exposed)"),
+            ):  # fmt: skip
                 hat = sorted(hat, key=lambda b: -b.area)[: len(names) + c.extra_candidates]
                 hat_pixels = [hsv[b.y0 : b.y1, b.x0 : b.x1][b.mask] for b in hat]
                 alt = _assignment_costs(apps, names, hat, hat_pixels, unit_plane, config)
@@ -313,7 +307,7 @@ def detect_objects(
                 continue
             b = cands[int(j)]
             if apps[name].hue is None:
-                b = _fill_hull(b, (h, w))
+                b = fill_hull(b, (h, w))
             out[name] = Detection(name, b, fit)
         for n in names:
             if n not in out and not any(n in s for s in notes):
@@ -327,9 +321,9 @@ def detect_objects(
     return out, scale, notes
 
 
-def _fill_hull(b: Blob, shape: tuple[int, int]) -> Blob:
-    """A white container's footprint: the convex hull of its bright parts (its shaded inside
-    belongs to it too)."""
+def fill_hull(b: Blob, shape: tuple[int, int]) -> Blob:
+    """The convex hull of ``b``, filled: a white container's footprint from its bright parts
+    (its shaded inside belongs to it too), or the table's outline without the objects' holes."""
     import cv2
 
     ys, xs = np.nonzero(b.mask)

@@ -9,10 +9,10 @@ from dataclasses import replace
 import numpy as np
 import numpy.typing as npt
 
-from longvil.perception.detect import Detection, detect_objects
+from longvil.perception.detect import Detection, detect_objects, fill_hull
 from longvil.perception.hand_model import Occluder
 from longvil.perception.objects import learn
-from longvil.perception.segment import Image, Mask, OccluderParams
+from longvil.perception.segment import Image, Mask, OccluderParams, blob_of
 from longvil.perception.table import estimate_table_plane
 from longvil.perception.tracking.colour_groups import colour_groups, label_map
 from longvil.perception.tracking.drawer import init_drawer
@@ -56,15 +56,12 @@ def grow_footprints(st: TrackState, hsv: Image, occ: Mask, dets: dict[str, Detec
 def far_edge_rows(table: Mask) -> npt.NDArray[np.int32]:
     """The table's far edge: the first row of its outline's convex hull in each column (so an
     object standing at the far edge does not lower it), 0 where no column of the hull."""
-    import cv2
-
     out = np.zeros(table.shape[1], dtype=np.int32)
-    if not table.any():
+    b = blob_of(table)
+    if b is None:
         return out
-    ys, xs = np.nonzero(table)
-    hull = cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32))
-    filled = np.zeros(table.shape, dtype=np.uint8)
-    cv2.fillConvexPoly(filled, hull, (1,))
+    shape = (int(table.shape[0]), int(table.shape[1]))
+    filled = fill_hull(b, shape).full_mask(shape)
     has = filled.any(axis=0)
     out[has] = filled.argmax(axis=0)[has]
     return out
