@@ -31,8 +31,12 @@ browser-deps:
 	  echo "warning: could not install chromium; browser tests will be skipped"; \
 	else echo "note: no chromium and no root apt-get; browser tests will be skipped"; fi
 
-test: setup browser-deps
-	$(PY) -m pytest -q -m "not slow"
+# The fast tier runs on every core (pytest-xdist; a test file stays on one worker, so its
+# module fixtures are built once): about 3.5 min on an idle 2-core machine, against 5.5 serially.
+# `make test PYTEST_WORKERS=0` runs it in one process.
+PYTEST_WORKERS ?= auto
+test: setup
+	$(PY) -m pytest -q -m "not slow" -n $(PYTEST_WORKERS) --dist loadfile
 
 test-all: setup $(RAY_STAMP) browser-deps
 	$(PY) -m pytest -q

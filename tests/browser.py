@@ -6,7 +6,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pytest
@@ -14,10 +14,18 @@ import pytest
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 
-needs_browser = pytest.mark.skipif(
+_T = TypeVar("_T")
+_NO_BROWSER = pytest.mark.skipif(
     not (Path(CHROMIUM).exists() and Path(CHROMEDRIVER).exists()),
     reason="Debian chromium/chromium-driver not installed (make browser-deps)",
 )
+
+
+def needs_browser(test: _T) -> _T:
+    """A test that drives the headless browser: the ``browser`` marker, skipped without Chromium,
+    and in the whole suite only (``slow``: starting Chromium costs seconds; tests/tiers.py)."""
+    marked: _T = pytest.mark.slow(pytest.mark.browser(_NO_BROWSER(test)))
+    return marked
 
 
 @dataclass

@@ -3,7 +3,8 @@
 `make test` is the fast tier: units, parsers, worlds, metrics, the VLM layer over its local
 server, CLI contracts and one real-video end to end (the vision backend on the real sample,
 `tests/perception/test_vision_backend.py::test_real_sample_all_six_actions_right`); under 5
-minutes on an idle 2-core machine. Everything that renders a scene, runs physics, replays a
+minutes on an idle 2-core machine (``make test`` runs it on one pytest-xdist worker per core, a
+test file on one worker). Everything that renders a scene, runs physics, replays a
 perception regression or drives a browser runs in `make test-all` (and CI).
 
 New tests mark themselves with ``@pytest.mark.slow``; this table marks the older ones in one place
@@ -46,4 +47,5 @@ SLOW_TESTS: dict[str, str] = {
     "tests/sim/test_sim_kinematics.py::test_a_pose_just_in_front_of_the_base_needs_the_hand_to_lean": "IK sweep",
     "tests/baselines/test_cli_gpt4v.py::test_three_calls_five_frames_published_sampling": "MediaPipe pass (~18 s)",
     "tests/agent/test_cli_imitate.py::test_default_keyframes_from_hand_speed": "MediaPipe pass (~20 s)",
+    "tests/test_progress.py::test_execute_reports_progress_into_a_log": "physics execution (~12 s)",
 }
