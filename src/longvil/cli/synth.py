@@ -20,7 +20,9 @@ def add_synth(sub: Subparsers) -> None:
         description=(
             "Sample valid, physically plausible tasks in the published LongVILBench layout "
             "(ROOT/level{L}/<id>/<id>.json) and render their demonstrations with a simulated "
-            "hand under clean and complex conditions."
+            "hand under clean and complex conditions. Into a ROOT that holds part of the same "
+            "benchmark (a run that was stopped), the videos already rendered with the same "
+            "settings are kept and the rest are rendered."
         ),
     )
     p.add_argument(
@@ -75,9 +77,13 @@ def _run_synth(args: argparse.Namespace) -> int:
     print(distribution_table(result.tasks), end="")
     if result.videos:
         fps = result.frames / result.render_seconds if result.render_seconds > 0 else 0.0
+        kept = f"{len(result.kept)} kept from an earlier run with these settings, " * bool(
+            result.kept
+        )
         print(
-            f"videos: {len(result.videos)} ({result.frames} frames, "
-            f"{result.render_seconds:.1f} s of rendering, {fps:.1f} frames/s per process)"
+            f"videos: {len(result.videos)} ({kept}{len(result.rendered)} rendered: "
+            f"{result.frames} frames, {result.render_seconds:.1f} s of rendering, "
+            f"{fps:.1f} frames/s per process)"
         )
     else:
         print("videos: none (--no-render)")

@@ -77,19 +77,40 @@ def _camera_json(cond: RenderCondition) -> dict[str, Any]:
     }
 
 
-def render_video(
+@dataclass(frozen=True)
+class VideoPlan:
+    """Everything one render draws from its seed, before any frame is drawn: the demonstration
+    (every frame's state, the dwells), the condition (camera, light, photometric draws) and the
+    sensor noise's seed.  Cheap (no PyBullet), so a run can tell whether a video already on disk
+    is the one it would render (:meth:`side_file`)."""
+
+    condition: str
+    fps: float
+    size: tuple[int, int]
+    demo: Demonstration
+    cond: RenderCondition
+    noise_seed: int
+
+    def side_file(self, task_id: str, path: str | Path) -> dict[str, Any]:
+        """The dwell side file the render of this plan writes beside ``path``."""
+        return RenderedVideo(
+            Path(path), self.condition, self.fps, self.size, self.demo.n_frames,
+            self.demo.dwells, self.demo.action_spans, 0.0, 0, _camera_json(self.cond),
+        ).side_file(task_id)  # fmt: skip
+
+
+def plan_video(
     object_list: Sequence[str],
     positions: dict[str, tuple[float, float]],
     drawer_open: bool,
     actions: Sequence[Action],
-    path: str | Path,
     condition: str = "clean",
     seed: int = 0,
     size: tuple[int, int] = DEFAULT_SIZE,
     fps: float = DEFAULT_FPS,
     photometric: bool = False,
-) -> RenderedVideo:
-    """Render and write one demonstration; everything random comes from ``seed``.
+) -> VideoPlan:
+    """What :func:`render_video` with these arguments will draw (the same streams of ``seed``).
     ``photometric`` varies the complex condition's white balance, light colour temperature,
     exposure and gamma (:mod:`longvil.sim.photometric`), from a stream of its own: the other
     draws, and so every video rendered without it, stay as they were."""
@@ -102,18 +123,40 @@ def render_video(
     photo = (
         sample_photometric(np.random.default_rng(rng.integers(0, 2**63))) if photometric else None
     )
+    demo = plan_demonstration(object_list, positions, drawer_open, actions, demo_rng, fps)
+    return VideoPlan(condition, fps, size, demo, condition_for(condition, cond_rng, size, photo),
+                     noise_seed)  # fmt: skip
+
+
+def render_video(
+    object_list: Sequence[str],
+    positions: dict[str, tuple[float, float]],
+    drawer_open: bool,
+    actions: Sequence[Action],
+    path: str | Path,
+    condition: str = "clean",
+    seed: int = 0,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    fps: float = DEFAULT_FPS,
+    photometric: bool = False,
+    plan: VideoPlan | None = None,
+) -> RenderedVideo:
+    """Render and write one demonstration; everything random comes from ``seed``
+    (:func:`plan_video`, or ``plan`` when the caller has it already)."""
+    if plan is None:
+        plan = plan_video(
+            object_list, positions, drawer_open, actions, condition, seed, size, fps, photometric
+        )
+    demo, cond = plan.demo, plan.cond
+    condition, size, fps = plan.condition, plan.size, plan.fps
     t0 = time.perf_counter()
     client = pb.connect(pb.DIRECT)
     if client < 0:  # pragma: no cover - PyBullet failure
         raise SimulationError("cannot start a PyBullet client")
     try:
-        demo: Demonstration = plan_demonstration(
-            object_list, positions, drawer_open, actions, demo_rng, fps
-        )
         scene = build_scene(client, positions, drawer_open=drawer_open)
         hand = HandProxy(client, right_handed=demo.timing.right_handed)
-        cond = condition_for(condition, cond_rng, size, photo)
-        renderer = FrameRenderer(scene, hand, cond, seed=noise_seed)
+        renderer = FrameRenderer(scene, hand, cond, seed=plan.noise_seed)
         try:
             n = write_mp4(renderer.frames(demo), path, fps, size)
         finally:

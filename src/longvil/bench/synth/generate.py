@@ -62,11 +62,22 @@ class SynthResult:
 
     @property
     def frames(self) -> int:
-        return sum(v.n_frames for v in self.videos)
+        """Frames this run rendered (the kept videos' are not counted)."""
+        return sum(v.n_frames for v in self.rendered)
 
     @property
     def render_seconds(self) -> float:
         return sum(v.seconds for v in self.videos)
+
+    @property
+    def rendered(self) -> list[VideoSummary]:
+        """The videos this run rendered (not the ones it kept)."""
+        return [v for v in self.videos if not v.kept]
+
+    @property
+    def kept(self) -> list[VideoSummary]:
+        """The videos already on disk from an earlier run with the same settings."""
+        return [v for v in self.videos if v.kept]
 
 
 def video_seed(seed: int, index: int, condition: str) -> int:
@@ -76,25 +87,30 @@ def video_seed(seed: int, index: int, condition: str) -> int:
 
 
 def render_job(args: RenderJob) -> list[VideoSummary]:
-    """Render one task's videos (and their dwell files) under its folder of ``root``."""
+    """Render one task's videos (and their dwell files) under its folder of ``root``.  A video
+    already there whose dwell file is the one this render would write (same task, seed, size,
+    frame rate, condition draws and renderer plan) is kept, not rendered again: a run that was
+    stopped part-way goes on where it was (:func:`kept_video`)."""
     root, task, seed, index, conditions, size, fps, photometric = args
-    from longvil.sim.video import render_video
+    from longvil.sim.video import plan_video, render_video
 
     folder = task_dir(root, task)
     out: list[VideoSummary] = []
     for cond in conditions:
         path = folder / video_name(task, cond)
+        plan = plan_video(
+            task.object_list, task.xy(), task.drawer_open, task.actions, cond,
+            video_seed(seed, index, cond), size, fps, photometric,
+        )  # fmt: skip
+        side = dumps(plan.side_file(task.id, path))
+        if kept_video(path, folder / dwell_name(task, cond), side):
+            out.append(
+                VideoSummary(task.id, cond, str(path), plan.demo.n_frames, 0.0,
+                             len(plan.demo.dwells), kept=True)
+            )  # fmt: skip
+            continue
         rendered = render_video(
-            task.object_list,
-            task.xy(),
-            task.drawer_open,
-            task.actions,
-            path,
-            cond,
-            video_seed(seed, index, cond),
-            size,
-            fps,
-            photometric,
+            task.object_list, task.xy(), task.drawer_open, task.actions, path, cond, plan=plan
         )
         atomic_write_text(folder / dwell_name(task, cond), dumps(rendered.side_file(task.id)))
         out.append(
@@ -103,6 +119,16 @@ def render_job(args: RenderJob) -> list[VideoSummary]:
             )
         )
     return out
+
+
+def kept_video(video: Path, dwell_file: Path, side: str) -> bool:
+    """Whether ``video`` is already the render whose dwell file reads ``side``.  A render writes
+    its video under a temporary name and renames it, then writes the dwell file: both there and
+    the dwell file's bytes equal to this run's means the video is whole and the same."""
+    try:
+        return video.stat().st_size > 0 and dwell_file.read_text(encoding="utf-8") == side
+    except (OSError, UnicodeDecodeError):
+        return False
 
 
 def _check_render_available() -> None:

@@ -20,6 +20,8 @@ class VideoSummary:
     n_frames: int
     seconds: float
     dwells: int
+    #: already on disk from an earlier run with the same settings, not rendered again
+    kept: bool = False
 
 
 __all__ = ["RenderJob", "VideoSummary"]
