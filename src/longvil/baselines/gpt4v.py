@@ -23,8 +23,6 @@ tokens; the planner uses temperature 2.0, top_p 0.5, 500 tokens.  All are option
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -42,11 +40,10 @@ from longvil.baselines.options import read_options
 from longvil.baselines.pictures import tile_sheet
 from longvil.baselines.prompting import render_turns
 from longvil.baselines.records import StepOutcome
-from longvil.baselines.session import Session, run_session
+from longvil.baselines.session import Session, SessionMethod
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep, variable_stem
 from longvil.errors import ModelReplyError
-from longvil.methods import MethodRun
 from longvil.vlm.base import VLM, ImagePart
 
 
@@ -91,8 +88,9 @@ def fit_short_side(
     return np.asarray(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
 
 
-class GPT4VMethod:
+class GPT4VMethod(SessionMethod):
     name = "gpt4v"
+    options: GPT4VOptions
 
     def __init__(self, config: PipelineConfig, *, vlm: VLM | None = None) -> None:
         self.config = config
@@ -126,22 +124,6 @@ class GPT4VMethod:
             },
             "options": o.model_dump(mode="json"),
         }
-
-    def imitate(
-        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
-    ) -> MethodRun:
-        details = self.describe()
-        session = Session(
-            self.name,
-            self.config,
-            Path(video),
-            objects,
-            variant={k: v for k, v in details.items() if k != "options"},
-            options=self.options.model_dump(mode="json"),
-            vlm=self._vlm,
-            progress=progress,
-        )
-        return run_session(session, self._run, Path(out_dir))
 
     def _run(self, s: Session) -> tuple[list[PlanStep], list[StepOutcome]]:
         o = self.options

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -39,11 +38,10 @@ from longvil.baselines.seedo_replies import (
     labelled_value,
     object_list_reply,
 )
-from longvil.baselines.session import Session, run_session
+from longvil.baselines.session import Session, SessionMethod
 from longvil.config import PipelineConfig
 from longvil.domain import PlanStep
 from longvil.errors import ConfigError
-from longvil.methods import MethodRun
 from longvil.names import resolve_mention
 from longvil.vlm.base import VLM, ImagePart
 
@@ -76,8 +74,9 @@ def _names_text(names: Sequence[str]) -> str:
     return "[" + ", ".join(f"'{n}'" for n in names) + "]"
 
 
-class SeeDoMethod:
+class SeeDoMethod(SessionMethod):
     name = "seedo"
+    options: SeeDoOptions
 
     def __init__(
         self,
@@ -106,22 +105,6 @@ class SeeDoMethod:
         }
 
     # -- the run ------------------------------------------------------------------------------
-
-    def imitate(
-        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
-    ) -> MethodRun:
-        details = self.describe()
-        session = Session(
-            self.name,
-            self.config,
-            Path(video),
-            objects,
-            variant={k: v for k, v in details.items() if k != "options"},
-            options=self.options.model_dump(mode="json"),
-            vlm=self._vlm,
-            progress=progress,
-        )
-        return run_session(session, self._run, Path(out_dir))
 
     def _run(self, s: Session) -> tuple[list[PlanStep], list[StepOutcome]]:
         o = self.options

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import BaseModel
 
 from longvil.baselines.prompting import Turn
 from longvil.baselines.records import BaselineTrace, CallEntry, StepOutcome
@@ -168,6 +169,39 @@ class Session:
 
 
 Body = Callable[[Session], tuple[list[PlanStep], list[StepOutcome]]]
+
+
+class SessionMethod:
+    """A baseline that runs as one :class:`Session`: :meth:`imitate` opens it with the
+    method's :meth:`describe` (less its options) as the trace's variant, runs :meth:`_run` in it
+    and writes the run folder (:func:`run_session`)."""
+
+    name: str
+    config: PipelineConfig
+    options: BaseModel
+    _vlm: VLM | None
+
+    def describe(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def _run(self, s: Session) -> tuple[list[PlanStep], list[StepOutcome]]:
+        raise NotImplementedError
+
+    def imitate(
+        self, video: Path, objects: Sequence[str], out_dir: Path, progress: bool = False
+    ) -> MethodRun:
+        details = self.describe()
+        session = Session(
+            self.name,
+            self.config,
+            Path(video),
+            objects,
+            variant={k: v for k, v in details.items() if k != "options"},
+            options=self.options.model_dump(mode="json"),
+            vlm=self._vlm,
+            progress=progress,
+        )
+        return run_session(session, self._run, Path(out_dir))
 
 
 def run_session(session: Session, body: Body, out_dir: Path) -> MethodRun:
