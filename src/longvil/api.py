@@ -204,7 +204,9 @@ def synthesize(
     valid tasks in the published layout, their demonstrations rendered with a simulated hand
     (``render=False``: ground truth only; ``photometric``: the complex videos also vary white
     balance, light colour temperature, exposure and gamma, docs/synthetic.md).  Needs the
-    ``sim`` extra to render."""
+    ``sim`` extra to render.  Into an ``out`` that holds part of the same benchmark (a run that
+    was stopped) the videos already rendered with these settings are kept
+    (``result.kept``) and only the rest are rendered (``result.rendered``)."""
     from longvil.bench.synth.generate import SynthOptions, generate
 
     return generate(
