@@ -32,8 +32,8 @@ browser-deps:
 	else echo "note: no chromium and no root apt-get; browser tests will be skipped"; fi
 
 # The fast tier runs on every core (pytest-xdist; a test file stays on one worker, so its
-# module fixtures are built once): 3:35-3:45 on this 2-core machine beside a niced render, against
-# 6:10 serially beside it and 5:30 serially on the idle machine (2026-12-17).
+# module fixtures are built once): 3:25 on the idle 2-core machine against 5:30 in one process
+# (2026-12-17; 3:35-3:45 against 6:10 beside a niced render).
 # `make test PYTEST_WORKERS=0` runs it in one process.
 PYTEST_WORKERS ?= auto
 test: setup
