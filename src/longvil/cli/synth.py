@@ -77,8 +77,10 @@ def _run_synth(args: argparse.Namespace) -> int:
     print(distribution_table(result.tasks), end="")
     if result.videos:
         fps = result.frames / result.render_seconds if result.render_seconds > 0 else 0.0
-        kept = f"{len(result.kept)} kept from an earlier run with these settings, " * bool(
-            result.kept
+        kept = (
+            f"{len(result.kept)} kept from an earlier run with these settings, "
+            if result.kept
+            else ""
         )
         print(
             f"videos: {len(result.videos)} ({kept}{len(result.rendered)} rendered: "

@@ -1,8 +1,9 @@
 """One rendered demonstration video of one task, start to finish.
 
-:func:`render_video` opens its own headless PyBullet client, builds the scene and the hand, plans
-the demonstration, renders it under a condition (``clean`` / ``complex``) and writes an H.264 MP4.
-It returns the planned dwells (for keyframe recall) and what it cost.
+:func:`render_video` plans the demonstration and draws the condition (``clean`` / ``complex``)
+from its seed (:func:`plan_video`, no PyBullet), then :func:`render_plan` opens its own headless
+PyBullet client, builds the scene and the hand, renders the plan and writes an H.264 MP4.  It
+returns the planned dwells (for keyframe recall) and what it cost.
 """
 
 from __future__ import annotations
@@ -84,6 +85,8 @@ class VideoPlan:
     sensor noise's seed.  Cheap (no PyBullet), so a run can tell whether a video already on disk
     is the one it would render (:meth:`side_file`)."""
 
+    positions: dict[str, tuple[float, float]]
+    drawer_open: bool
     condition: str
     fps: float
     size: tuple[int, int]
@@ -124,8 +127,8 @@ def plan_video(
         sample_photometric(np.random.default_rng(rng.integers(0, 2**63))) if photometric else None
     )
     demo = plan_demonstration(object_list, positions, drawer_open, actions, demo_rng, fps)
-    return VideoPlan(condition, fps, size, demo, condition_for(condition, cond_rng, size, photo),
-                     noise_seed)  # fmt: skip
+    cond = condition_for(condition, cond_rng, size, photo)
+    return VideoPlan(dict(positions), drawer_open, condition, fps, size, demo, cond, noise_seed)
 
 
 def render_video(
@@ -139,22 +142,24 @@ def render_video(
     size: tuple[int, int] = DEFAULT_SIZE,
     fps: float = DEFAULT_FPS,
     photometric: bool = False,
-    plan: VideoPlan | None = None,
 ) -> RenderedVideo:
     """Render and write one demonstration; everything random comes from ``seed``
-    (:func:`plan_video`, or ``plan`` when the caller has it already)."""
-    if plan is None:
-        plan = plan_video(
-            object_list, positions, drawer_open, actions, condition, seed, size, fps, photometric
-        )
-    demo, cond = plan.demo, plan.cond
-    condition, size, fps = plan.condition, plan.size, plan.fps
+    (:func:`plan_video`, then :func:`render_plan`)."""
+    plan = plan_video(
+        object_list, positions, drawer_open, actions, condition, seed, size, fps, photometric
+    )
+    return render_plan(plan, path)
+
+
+def render_plan(plan: VideoPlan, path: str | Path) -> RenderedVideo:
+    """Render ``plan`` (:func:`plan_video`) and write it to ``path`` as an H.264 MP4."""
+    demo, cond, condition, size, fps = plan.demo, plan.cond, plan.condition, plan.size, plan.fps
     t0 = time.perf_counter()
     client = pb.connect(pb.DIRECT)
     if client < 0:  # pragma: no cover - PyBullet failure
         raise SimulationError("cannot start a PyBullet client")
     try:
-        scene = build_scene(client, positions, drawer_open=drawer_open)
+        scene = build_scene(client, plan.positions, drawer_open=plan.drawer_open)
         hand = HandProxy(client, right_handed=demo.timing.right_handed)
         renderer = FrameRenderer(scene, hand, cond, seed=plan.noise_seed)
         try:

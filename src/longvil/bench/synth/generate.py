@@ -92,27 +92,24 @@ def render_job(args: RenderJob) -> list[VideoSummary]:
     frame rate, condition draws and renderer plan) is kept, not rendered again: a run that was
     stopped part-way goes on where it was (:func:`kept_video`)."""
     root, task, seed, index, conditions, size, fps, photometric = args
-    from longvil.sim.video import plan_video, render_video
+    from longvil.sim.video import plan_video, render_plan
 
     folder = task_dir(root, task)
     out: list[VideoSummary] = []
     for cond in conditions:
-        path = folder / video_name(task, cond)
+        path, dwell_file = folder / video_name(task, cond), folder / dwell_name(task, cond)
         plan = plan_video(
             task.object_list, task.xy(), task.drawer_open, task.actions, cond,
             video_seed(seed, index, cond), size, fps, photometric,
         )  # fmt: skip
-        side = dumps(plan.side_file(task.id, path))
-        if kept_video(path, folder / dwell_name(task, cond), side):
+        if kept_video(path, dwell_file, dumps(plan.side_file(task.id, path))):
             out.append(
                 VideoSummary(task.id, cond, str(path), plan.demo.n_frames, 0.0,
                              len(plan.demo.dwells), kept=True)
             )  # fmt: skip
             continue
-        rendered = render_video(
-            task.object_list, task.xy(), task.drawer_open, task.actions, path, cond, plan=plan
-        )
-        atomic_write_text(folder / dwell_name(task, cond), dumps(rendered.side_file(task.id)))
+        rendered = render_plan(plan, path)
+        atomic_write_text(dwell_file, dumps(rendered.side_file(task.id)))
         out.append(
             VideoSummary(
                 task.id, cond, str(path), rendered.n_frames, rendered.seconds, len(rendered.dwells)
