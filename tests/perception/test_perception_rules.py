@@ -7,7 +7,8 @@ drawer opened when the hand pulled it (not when the tray was next seen), and an 
 off another is gone when its place shows the one below.  The photometric development seeds
 (4141 and 5252, complex, ``--photometric``) add the spatial check's rules — the step's own object
 is in the hand, its own (last) put-down is measured, an object hidden behind the box is behind
-it — and a white bowl found by its shading on an over-exposed table."""
+it — a white bowl found by its shading on an over-exposed table, and one found by its rim
+where the whiteness sees a fragment (seed 6363)."""
 
 from __future__ import annotations
 
@@ -314,5 +315,22 @@ def test_a_white_bowl_on_a_table_as_white_as_it_is_found_by_its_shading() -> Non
         "place('white bowl','into')",
         "pick('orange cube')",
         "place('drawer','into')",
+        "close()",
+    ]
+
+
+def test_a_white_bowl_the_whiteness_finds_as_a_fragment_is_found_by_its_rim() -> None:
+    """A lamp from one side under a two-tone checked cloth: the whiteness finds only a shaded
+    sliver of the bowl's wall (422 px against 1322 in the clean video), whose centre is behind
+    the bowl's, so the prism put into the bowl was "in front of" it (and at CRF 23, "behind the
+    green cuboid").  The bowl's outline is an edge all round: the rim search puts its lit inside
+    where the bowl is.  (Seed 6363's level1_3_tabletopcleanup_1, complex, re-encoded at CRF 23.)"""
+    objects = ("purple triangularprism", "green cuboid", "white bowl", "blue hexagonalprism",
+               "drawer")  # fmt: skip
+    a = _analyse(SYNTH / "bowl_fragment_complex.mp4", objects)
+    assert any("white bowl: found by its rim" in n for n in a.tracking.notes)
+    assert _steps(a) == [
+        "pick('purple triangularprism')",
+        "place('white bowl','into')",
         "close()",
     ]

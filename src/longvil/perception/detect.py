@@ -22,6 +22,7 @@ import numpy.typing as npt
 from longvil.perception.assignment import linear_sum_assignment
 from longvil.perception.config.scene import SCENE_DEFAULTS, DetectConfig, SceneConfig
 from longvil.perception.objects import Appearance, hue_distance
+from longvil.perception.rim import find_rim
 from longvil.perception.segment import (
     Blob,
     Image,
@@ -312,6 +313,13 @@ def detect_objects(
         for n in names:
             if n not in out and not any(n in s for s in notes):
                 notes.append(f"{n}: not found in the first frame")
+    for name, app in apps.items():
+        if app.hue is None and app.shape.round and app.shape.container:
+            blocked = dilate(coloured, c.white_dilate_px) | exclude
+            by_rim = _by_rim(name, app, out.get(name), hsv, table, blocked, unit_plane, config)
+            if by_rim is not None:
+                out[name] = by_rim
+                notes.append(f"{name}: found by its rim")
     # refine the scale from what was matched (movable objects measure best)
     refined, n_ref = estimate_scale(
         plane, [(apps[d.name], d.blob) for d in out.values() if not apps[d.name].static], c
@@ -319,6 +327,35 @@ def detect_objects(
     if n_ref >= c.scale_min_votes:
         scale = refined
     return out, scale, notes
+
+
+def _by_rim(
+    name: str,
+    app: Appearance,
+    found: Detection | None,
+    hsv: Image,
+    table: Mask,
+    blocked: Mask,
+    plane: TablePlane,
+    config: SceneConfig,
+) -> Detection | None:
+    """A round white container's lit inside found by its rim (:mod:`perception.rim`), where
+    the whiteness region ``found`` is missing, off the rim's lit inside or not its size
+    (``RimConfig.keep_area_ratio``, ``keep_offset_frac``); ``None`` where ``found`` stands or
+    no rim is seen."""
+    centre_z = config.relations.bowl_centre_height_frac * app.shape.height
+    fit = find_rim(hsv, table, blocked, plane, app.shape, centre_z, config.rim)
+    if fit is None:
+        return None
+    if found is not None:
+        lo, hi = config.rim.keep_area_ratio
+        ratio = found.blob.area / max(fit.blob.area, 1)
+        offset = math.hypot(found.blob.cx - fit.blob.cx, found.blob.cy - fit.blob.cy)
+        radius = math.sqrt(fit.blob.area / math.pi)
+        if lo <= ratio <= hi and offset <= config.rim.keep_offset_frac * radius:
+            return None
+    width = blob_width_m(plane, fit.blob)
+    return Detection(name, fit.blob, _shape_cost(app, fit.blob, width, config))
 
 
 def fill_hull(b: Blob, shape: tuple[int, int]) -> Blob:

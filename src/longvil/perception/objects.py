@@ -55,6 +55,9 @@ class ShapePrior:
     curved: bool = False
     round: bool = False
     container: bool = False
+    #: a round container's floor: its radius and its height above the table (m; 0 = none known)
+    floor_radius: float = 0.0
+    floor_height: float = 0.0
 
     @property
     def apparent_width(self) -> float:
@@ -77,9 +80,12 @@ class ShapePrior:
         """The prior of a catalog object: its physical size and measured silhouette."""
         width, depth, height = obj.size
         cue = obj.silhouette
+        inside = obj.body.interior if obj.body is not None else None
+        floor = (inside.hx, obj.half[2] + inside.floor_z) if inside and inside.round else (0, 0)
         return cls(
             width, depth, height, cue.seen_width, cue.seen_aspect, cue.solidity, cue.fill,
             curved=cue.curved, round=cue.round, container=obj.is_container,
+            floor_radius=floor[0], floor_height=floor[1],
         )  # fmt: skip
 
 

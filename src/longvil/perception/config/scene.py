@@ -198,6 +198,68 @@ class DetectConfig(_Group):
     white_dilate_px: int = Field(2, description="Dilation joining a white object's bright parts.")
 
 
+class RimConfig(_Group):
+    """Finding a round white container by its rim's ellipse (perception/rim), where the whiteness
+    threshold gives a fragment, a region too big or nothing."""
+
+    edge_blur_px: float = Field(
+        1.0, description="Gaussian sigma smoothing the value channel before its gradient."
+    )
+    edge_spread_px: int = Field(
+        1, description="The edge strength is spread over this many pixels each way: a projected "
+        "rim misses the rendered one by about a pixel where the plane's scale is a few % off."
+    )  # fmt: skip
+    edge_directions: int = Field(
+        8, description="Directions over a half turn the edge strength is measured across; an "
+        "outline point takes the one nearest its normal (22.5° apart: a rim's normal is then "
+        "within 11° of one, which keeps 98 % of its edge)."
+    )  # fmt: skip
+    edge_unit_min: float = Field(
+        1.0, description="Floor of the table's median edge strength used as the unit (a "
+        "texture-free, noise-free table)."
+    )  # fmt: skip
+    coarse_stride_px: int = Field(
+        4, description="Spacing of the places tried by the coarse search, in pixels."
+    )
+    coarse_radius_factors: tuple[float, ...] = Field(
+        (0.8, 0.9, 1.0, 1.1), description="Radii the coarse search tries (× the catalog's)."
+    )
+    refine_places: int = Field(
+        12, description="The coarse search's best places refined pixel by pixel."
+    )
+    points: int = Field(64, description="Points sampled along each projected outline.")
+    radius_factors: tuple[float, ...] = Field(
+        (0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.17),
+        description="Radii the refinement tries, as multiples of the catalog's: the plane's "
+        "scale comes from a few blobs' widths and is a few % off.",
+    )
+    score_quantile: float = Field(
+        0.25, description="A rim's score is this quantile of the edge strength along it: a rim "
+        "is an edge nearly all round, a cloth seam or an object's outline crosses an ellipse at "
+        "a few points only."
+    )  # fmt: skip
+    blocked_frac_max: float = Field(
+        0.1, description="Largest fraction of a rim's points off the table or on another "
+        "object (or the hand) for the rim to be considered."
+    )  # fmt: skip
+    min_score: float = Field(
+        2.0, description="Least score (edge strength in units of the table's median) of a rim."
+    )
+    keep_area_ratio: tuple[float, float] = Field(
+        (0.6, 1.4), description="The whiteness region is kept where its area is within this "
+        "range of the rim's lit inside (perception.rim.lit_inside) and its centre near it "
+        "(keep_offset_frac); otherwise the rim's region replaces it.  In the 28 clean videos of "
+        "seed 6363 with the bowl, the whiteness region is 0.74–1.11 of it; in the complex ones, "
+        "the fragments the whiteness finds are 0.1–0.6 of the clean region and the regions "
+        "grown into the bowl's shadow 1.8–3.5."
+    )  # fmt: skip
+    keep_offset_frac: float = Field(
+        0.55, description="… and where its centre is within this fraction of the lit inside's "
+        "radius (that of a disc of its area) from the lit inside's centre: 0.23–0.46 in those "
+        "28 clean videos (the lit part of the inside lies towards the light)."
+    )  # fmt: skip
+
+
 class TableConfig(_Group):
     """The table region and plane (perception/table)."""
 
@@ -414,6 +476,7 @@ class SceneConfig(_Group):
 
     appearance: AppearanceConfig = Field(default_factory=AppearanceConfig)
     detect: DetectConfig = Field(default_factory=DetectConfig)
+    rim: RimConfig = Field(default_factory=RimConfig)
     table: TableConfig = Field(default_factory=TableConfig)
     events: EventsConfig = Field(default_factory=EventsConfig)
     relations: RelationsConfig = Field(default_factory=RelationsConfig)
