@@ -1,14 +1,18 @@
-"""Finding a round container (the white bowl) by its rim: the ellipse a circle of the catalog's
-rim radius makes in the image, at the table plane's scale, where the frame has an edge all round.
+"""Finding a round container (the white bowl) by its outline: the silhouette an upright
+cylinder of the catalog's rim radius and height makes in the image, at the table plane's scale,
+where the frame has an edge nearly all the way round.
 
 A white object has no hue to find it by, and a whiteness threshold breaks where the light does:
 on a two-tone checked cloth, under a lamp from one side (the bowl's shaded inside drops below the
-cloth's whiteness), or with a tint left after colour correction.  Its rim's outline survives all
-of them, because it is an edge (the rim against its inside and against the cloth), not a level.
-The search projects the rim circle at every place of the table and a few radii around the
-catalog's (the plane's scale is an estimate), and scores each place by how much of the ellipse
-lies on an edge: a lower quantile of the edge strength along it, so that a straight cloth seam
-crossing the ellipse, or an object's outline touching it, does not make a rim.
+cloth's whiteness), or with a tint left after colour correction.  Its outline survives all of
+them, because it is an edge (the bowl against the cloth and its shadow), not a level.  The search
+projects the outline at every place of the table and a few radii around the catalog's (the
+plane's scale is an estimate), and scores each place by a lower quantile of the edge strength
+across the outline, so that a straight cloth seam crossing it, or an object's outline touching
+it, does not make a bowl.  The score is not a test of whether a bowl is there: a checked cloth
+without one scores about 12 in its units, a bowl on it 5-70.  The detector calls the search
+only for a container that was named, and uses it only where the whiteness region disagrees
+with it (:func:`perception.detect._by_rim`).
 """
 
 from __future__ import annotations
@@ -102,7 +106,7 @@ def outline_edges(maps: FloatArray, u: FloatArray, v: FloatArray) -> FloatArray:
 def outline(
     plane: TablePlane, cx: FloatArray, cy: FloatArray, radius: float, height: float, points: int
 ) -> tuple[FloatArray, FloatArray]:
-    """Pixels round the silhouette of a upright cylinder of ``radius`` and ``height`` standing at
+    """Pixels round the silhouette of an upright cylinder of ``radius`` and ``height`` standing at
     each (``cx``, ``cy``): the far half of its top circle, its right side down, the near half of
     its foot, its left side up — in order, (candidates, points)."""
     quarter = max(points // 4, 2)

@@ -199,8 +199,11 @@ class DetectConfig(_Group):
 
 
 class RimConfig(_Group):
-    """Finding a round white container by its rim's ellipse (perception/rim), where the whiteness
-    threshold gives a fragment, a region too big or nothing."""
+    """Finding a round white container by its outline (perception/rim), where the whiteness
+    threshold gives a fragment, a region too big or nothing.  The search's own settings (blur,
+    spread, stride, radii, points, quantile, blocked share) were set by hand on seed 6363's
+    complex first frames (2b770d6), looking at where the outline landed; the regression test
+    ``tests/perception/test_rim.py`` and fixture ``bowl_fragment_complex.mp4`` hold them."""
 
     edge_blur_px: float = Field(
         1.0, description="Gaussian sigma smoothing the value channel before its gradient."
@@ -243,7 +246,11 @@ class RimConfig(_Group):
         "object (or the hand) for the rim to be considered."
     )  # fmt: skip
     min_score: float = Field(
-        2.0, description="Least score (edge strength in units of the table's median) of a rim."
+        2.0,
+        description="Least score (edge strength in units of the table's median) of an "
+        "outline: rules out a featureless table (a plain noisy cloth scores 1.5), not a "
+        "patterned one (a checked cloth scores 12; bowls on seed 6363's complex frames 4.6–74, "
+        "on its clean ones 79–117).",
     )
     keep_area_ratio: tuple[float, float] = Field(
         (0.6, 1.4), description="The whiteness region is kept where its area is within this "
