@@ -55,9 +55,8 @@ class ShapePrior:
     curved: bool = False
     round: bool = False
     container: bool = False
-    #: a round container's floor: its radius and its height above the table (m; 0 = none known)
+    #: a round container's floor radius (m; 0 = none known)
     floor_radius: float = 0.0
-    floor_height: float = 0.0
 
     @property
     def apparent_width(self) -> float:
@@ -81,11 +80,11 @@ class ShapePrior:
         width, depth, height = obj.size
         cue = obj.silhouette
         inside = obj.body.interior if obj.body is not None else None
-        floor = (inside.hx, obj.half[2] + inside.floor_z) if inside and inside.round else (0, 0)
+        floor = inside.hx if inside is not None and inside.round else 0.0
         return cls(
             width, depth, height, cue.seen_width, cue.seen_aspect, cue.solidity, cue.fill,
             curved=cue.curved, round=cue.round, container=obj.is_container,
-            floor_radius=floor[0], floor_height=floor[1],
+            floor_radius=floor,
         )  # fmt: skip
 
 
